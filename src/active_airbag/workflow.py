@@ -28,6 +28,7 @@ from .controllers.design import (
     identify_along,
 )
 from .controllers.discrete import AntiWindup
+from .controllers.monitor import MonitorParams
 from .controllers.dual import (
     DeadZoneSweep,
     DualInputLoop,
@@ -108,8 +109,13 @@ def input_loop(
     reference: ReferenceProfile,
     *,
     anti_windup: AntiWindup | None = None,
+    feedback: str = "head",
+    monitor: MonitorParams | None = None,
 ) -> SingleInputLoop:
-    """The loop of one designed input on ``plant``, with the default input limits."""
+    """The loop of one designed input on ``plant``, with the default input limits.
+
+    ``feedback`` and ``monitor``: :class:`~active_airbag.controllers.closed_loop.Supervision`.
+    """
     name = design.channel.name
     return SingleInputLoop(
         channel=design.channel,
@@ -119,6 +125,8 @@ def input_loop(
         u_max=DEFAULT_INPUT_LIMITS[name],
         anti_windup=anti_windup,
         actuators=plant_actuators(plant),
+        feedback=feedback,
+        monitor=monitor,
     )
 
 
@@ -128,9 +136,12 @@ def run_input_loop(
     reference: ReferenceProfile,
     *,
     anti_windup: AntiWindup | None = None,
+    feedback: str = "head",
+    monitor: MonitorParams | None = None,
 ) -> ClosedLoopResult:
     """The crash on ``plant`` with one input under control (thesis figures 3.8, 3.10)."""
-    return run_single_input(plant, input_loop(plant, design, reference, anti_windup=anti_windup))
+    loop = input_loop(plant, design, reference, anti_windup=anti_windup, feedback=feedback, monitor=monitor)
+    return run_single_input(plant, loop)
 
 
 def identify_closed_loop(
@@ -155,9 +166,17 @@ def lti_loop(
 
 
 def run_dual(
-    plant: Plant, inflator: InputDesign, vent: InputDesign, reference: ReferenceProfile, strategy: Strategy
+    plant: Plant,
+    inflator: InputDesign,
+    vent: InputDesign,
+    reference: ReferenceProfile,
+    strategy: Strategy,
+    *,
+    feedback: str = "head",
+    monitor: MonitorParams | None = None,
 ) -> DualInputResult:
-    """The crash on ``plant`` with both inputs under ``strategy`` (thesis chapter 4)."""
+    """The crash on ``plant`` with both inputs under ``strategy`` (thesis chapter 4); ``feedback``, ``monitor``: see
+    :func:`input_loop`."""
     loop = DualInputLoop(
         inflator=inflator.design.controller,
         vent=vent.design.controller,
@@ -165,6 +184,8 @@ def run_dual(
         reference=reference,
         vent_reference_m2=plant.info.vent_reference_m2,
         actuators=plant_actuators(plant),
+        feedback=feedback,
+        monitor=monitor,
     )
     return run_dual_input(plant, loop)
 

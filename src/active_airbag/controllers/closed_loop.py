@@ -21,20 +21,25 @@ from numpy.typing import NDArray
 
 from ..crash.actuators import ActuatorParams, actuator_state, actuator_step
 from ..crash.inputs import InputSchedule
+from ..errors import ParameterError
+from ..estimation.ekf import EstimatorSetup
 from ..evaluation import CrashSummary, summarize
 from ..plant import Measurement, Plant, SimulationResult
 from ..reference import ReferenceProfile
 from ..sysid.experiments import Channel, InflatorChannel
 from .discrete import AntiWindup, DiscreteController
 from .loopshaping import LoopShapingController
+from .monitor import MonitorParams
 
 if TYPE_CHECKING:
     from .compiled import LoopProgram, ProgramLog
 
 __all__ = [
     "ClosedLoopResult",
+    "SupervisionOutcome",
     "LtiLoopResult",
     "SingleInputLoop",
+    "Supervision",
     "run_single_input",
     "simulate_lti",
     "tracking_in_band",
@@ -56,7 +61,49 @@ def tracking_in_band(
 
 
 @dataclass
-class SingleInputLoop:
+class Supervision:
+    """What a loop feeds back and who watches it; shared by the single- and dual-input loops.
+
+    Attributes
+    ----------
+    feedback : str
+        ``"head"`` (the head sensor, the thesis's) or ``"estimated"`` (the
+        head's acceleration estimated from the car's signals,
+        :mod:`active_airbag.estimation`).
+    monitor : MonitorParams, optional
+        A monitor with its fallback to the conventional schedule
+        (:mod:`active_airbag.controllers.monitor`).
+    estimator : EstimatorSetup, optional
+        The estimator's model (the car's nominal occupant); the plant's own
+        scenario when None.
+    """
+
+    feedback: str = field(default="head", kw_only=True)
+    monitor: MonitorParams | None = field(default=None, kw_only=True)
+    estimator: EstimatorSetup | None = field(default=None, kw_only=True)
+    detect_s: float = field(default=math.nan, init=False)
+    reason: str = field(default="", init=False)
+    estimate_mps2: FloatArray | None = field(default=None, init=False)
+
+    def supervision(self) -> dict[str, object]:
+        """The keywords of :class:`~active_airbag.controllers.compiled.LoopProgram` this part sets."""
+        return {"feedback": self.feedback, "monitor": self.monitor, "estimator": self.estimator}
+
+    def record_supervision(self, log: ProgramLog) -> None:
+        """Keep what the compiled run's estimator and monitor logged."""
+        self.detect_s, self.reason, self.estimate_mps2 = log.detect_s, log.reason, log.estimate_mps2
+
+    def check_stepwise(self) -> None:
+        """Refuse a Python-loop run (a plant of one's own) of what only the compiled loop does."""
+        if self.feedback != "head" or self.monitor is not None:
+            raise ParameterError(
+                f"feedback = {self.feedback!r}, monitor = {self.monitor is not None}: estimated feedback and the "
+                "monitor run on the embedded crash model only (they need its compiled loop)"
+            )
+
+
+@dataclass
+class SingleInputLoop(Supervision):
     """One loop-shaping controller on one input, as a crash-model controller.
 
     Parameters
@@ -123,16 +170,20 @@ class SingleInputLoop:
             vent_reference_m2=self.vent_reference_m2,
             reference=self.reference,
             actuators=self.actuation.vector,
+            actuator_params=self.actuators,
+            **self.supervision(),  # type: ignore[arg-type]
         )
 
     def record(self, log: ProgramLog) -> None:
         """The logs of a compiled run, as :meth:`control_output` keeps them."""
+        self.record_supervision(log)
         self.log_time = log.time_s.tolist()
         self.log_error = log.error_mps2.tolist()
         self.log_output = log.output.tolist()
 
     def command(self, measurement: Measurement) -> tuple[float, float]:
         """Inputs for the coming period: (phi_in [kg/s], A_v [m^2])."""
+        self.check_stepwise()
         t = measurement.time_s
         phi0, vent0 = (float(v[0]) for v in self.original.sample(np.array([t])))
         if not self.reference.control_start_s <= t < self.reference.end_s:
@@ -158,6 +209,64 @@ class Actuation:
 
 
 @dataclass(frozen=True, eq=False)
+class SupervisionOutcome:
+    """What a loop's estimator and monitor did over a run.
+
+    Attributes
+    ----------
+    feedback : str
+        ``"head"`` or ``"estimated"``.
+    estimate_error_rms_mps2, estimate_error_peak_mps2 : float
+        The estimate of the head's acceleration against the true one over
+        the control window: RMS and largest gap [m/s^2] (NaN without an estimator).
+    detect_s : float
+        When the monitor tripped [s] (NaN: never, or no monitor).
+    reason : str
+        Which check tripped (:data:`~active_airbag.controllers.monitor.MONITOR_REASONS`).
+    """
+
+    feedback: str = "head"
+    estimate_error_rms_mps2: float = math.nan
+    estimate_error_peak_mps2: float = math.nan
+    detect_s: float = math.nan
+    reason: str = ""
+
+    @classmethod
+    def of(cls, loop: Supervision, simulation: SimulationResult, reference: ReferenceProfile) -> SupervisionOutcome:
+        """The outcome of ``loop``'s last run ``simulation``."""
+        rms = peak = math.nan
+        est = loop.estimate_mps2
+        if est is not None and not np.all(np.isnan(est)):
+            t = simulation.time_s
+            k = (t >= reference.control_start_s) & (t < reference.end_s)
+            gap = est[k] - simulation.head_accel_mps2[k]
+            if gap.size:
+                rms, peak = float(np.sqrt(np.mean(gap**2))), float(np.max(np.abs(gap)))
+        return cls(
+            feedback=loop.feedback,
+            estimate_error_rms_mps2=rms,
+            estimate_error_peak_mps2=peak,
+            detect_s=loop.detect_s,
+            reason=loop.reason,
+        )
+
+    def to_json(self) -> dict[str, object]:
+        """``feedback``, the estimate's error and the monitor's detection (None where there is none)."""
+
+        def num(v: float) -> float | None:
+            return None if math.isnan(v) else v
+
+        return {
+            "feedback": self.feedback,
+            "estimate_error_rms_mps2": num(self.estimate_error_rms_mps2),
+            "estimate_error_peak_mps2": num(self.estimate_error_peak_mps2),
+            "detected": not math.isnan(self.detect_s),
+            "t_detect_s": num(self.detect_s),
+            "monitor_reason": self.reason or None,
+        }
+
+
+@dataclass(frozen=True, eq=False)
 class ClosedLoopResult:
     """A controlled crash and its figures.
 
@@ -171,6 +280,8 @@ class ClosedLoopResult:
     gas_used_kg : float
         Inflator gas over the run [kg].
     max_vent_area_m2 : float
+    supervision : SupervisionOutcome
+        What the loop fed back, its estimate's error and its monitor's detection.
     """
 
     simulation: SimulationResult
@@ -179,10 +290,13 @@ class ClosedLoopResult:
     tracking_in_band_percent: float
     gas_used_kg: float
     max_vent_area_m2: float
+    supervision: SupervisionOutcome = field(default_factory=SupervisionOutcome)
 
     @classmethod
-    def from_run(cls, simulation: SimulationResult, reference: ReferenceProfile) -> ClosedLoopResult:
-        """Figures of a controlled run against its reference."""
+    def from_run(
+        cls, simulation: SimulationResult, reference: ReferenceProfile, loop: Supervision | None = None
+    ) -> ClosedLoopResult:
+        """Figures of a controlled run against its reference (and of ``loop``'s estimator and monitor)."""
         ref = np.interp(simulation.time_s, reference.time_s, reference.accel_mps2)
         return cls(
             simulation=simulation,
@@ -191,6 +305,7 @@ class ClosedLoopResult:
             tracking_in_band_percent=tracking_in_band(simulation.time_s, simulation.head_accel_mps2, ref),
             gas_used_kg=float(np.sum(simulation.inflator_kg_per_s[:-1]) * simulation.dt_s),
             max_vent_area_m2=float(np.max(simulation.vent_area_m2)),
+            supervision=SupervisionOutcome.of(loop, simulation, reference) if loop is not None else SupervisionOutcome(),
         )
 
     def to_json(self) -> dict[str, object]:
@@ -201,12 +316,13 @@ class ClosedLoopResult:
             "gas_used_kg": self.gas_used_kg,
             "max_vent_area_m2": self.max_vent_area_m2,
             "reference_plateau_mps2": self.reference.plateau_mps2,
+            **self.supervision.to_json(),
         }
 
 
 def run_single_input(model: Plant, loop: SingleInputLoop) -> ClosedLoopResult:
     """Run the crash with ``loop`` as the controller."""
-    return ClosedLoopResult.from_run(model.simulate(controller=loop), loop.reference)
+    return ClosedLoopResult.from_run(model.simulate(controller=loop), loop.reference, loop)
 
 
 @dataclass(frozen=True, eq=False)

@@ -27,6 +27,7 @@ stays for controllers of one's own, run by
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -35,8 +36,11 @@ from numpy.typing import NDArray
 
 from .._compile import compiled
 from ..crash import dynamics
-from ..crash.actuators import actuator_state, actuator_step
-from ..crash.layout import Output
+from ..crash.actuators import ActuatorParams, actuator_state, actuator_step
+from ..crash.layout import Output, State
+from ..crash.sensors import FAULT_STATE_SIZE, actuator_fault, fault_vector, sensor_fault
+from ..estimation.ekf import N_MEAS, EstimatorSetup, ekf_predict, ekf_update, estimator_setup
+from .monitor import MONITOR_REASONS, MonitorParams, monitor_step
 
 if TYPE_CHECKING:
     from ..crash.inputs import InputSchedule
@@ -62,6 +66,9 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
+FEEDBACKS = ("head", "estimated")
+"""What the loop feeds back: the head sensor (the thesis's), or the estimate from the car's signals."""
+
 MODE_INFLATOR, MODE_VENT, MODE_PARALLEL, MODE_ERROR_SWITCHING, MODE_OUTPUT_SWITCHING = range(5)
 """What the program does inside the control window: one input, or both under a strategy."""
 
@@ -76,6 +83,8 @@ _INT, _LERR, _LWATCH, _LRAW, _LSAT, _X0 = range(6)
 
 NONE, INFLATOR, VENT = 0, 1, 2
 _HEAD = int(Output.HEAD_ACCEL)
+_PRESSURE, _BELT, _VEHICLE = int(Output.PRESSURE), int(Output.SHOULDER_BELT_FORCE), int(Output.VEHICLE_ACCEL)
+_PAYOUT = int(State.BELT_PAYOUT)
 
 
 @compiled()
@@ -141,6 +150,15 @@ class LoopProgram:
         The reference and its control window [t_c, t_e).
     actuators : ndarray
         The actuators' vector (:meth:`~active_airbag.crash.actuators.ActuatorParams.vector`).
+    actuator_params : ActuatorParams, optional
+        The actuators themselves (a slow-vent fault slows their valve); ideal when None.
+    feedback : str
+        ``"head"`` (the head sensor) or ``"estimated"`` (:mod:`active_airbag.estimation`).
+    monitor : MonitorParams, optional
+        The monitor and its fallback (:mod:`.monitor`); none when None.
+    estimator : EstimatorSetup, optional
+        The estimator's model and noise; by default the plant's own scenario
+        (the car's nominal occupant) with its ``[sensors]``.
     """
 
     mode: int
@@ -150,20 +168,96 @@ class LoopProgram:
     vent_reference_m2: float
     reference: ReferenceProfile
     actuators: FloatArray
+    actuator_params: ActuatorParams | None = None
+    feedback: str = "head"
+    monitor: MonitorParams | None = None
+    estimator: EstimatorSetup | None = None
+
+    def __post_init__(self) -> None:
+        if self.feedback not in FEEDBACKS:
+            from ..errors import ParameterError
+
+            raise ParameterError(f"feedback = {self.feedback!r}: must be one of {', '.join(FEEDBACKS)}")
+
+    @property
+    def estimates(self) -> bool:
+        """Whether the run needs the estimator (estimated feedback or a monitor)."""
+        return self.feedback == "estimated" or self.monitor is not None
 
 
 @dataclass(frozen=True, eq=False)
 class ProgramLog:
-    """What a compiled loop logged inside its control window (one entry per control period there)."""
+    """What a compiled loop logged inside its control window (one entry per control period there).
+
+    ``estimate_mps2`` is the estimator's head acceleration at every instant
+    of the run (NaN without an estimator); ``detect_s`` when the monitor
+    tripped (NaN: never) and ``reason`` which check
+    (:data:`~active_airbag.controllers.monitor.MONITOR_REASONS`).
+    """
 
     time_s: FloatArray
     error_mps2: FloatArray
     output: FloatArray
     active: NDArray[np.int64]
+    estimate_mps2: FloatArray
+    detect_s: float
+    reason: str
 
 
 def _state(vector: FloatArray) -> FloatArray:
     return np.zeros(_X0 + 2 * int(vector[_NX]) if vector.size else _X0)
+
+
+@compiled()
+def _strategy(
+    mode: int,
+    e: float,
+    dead_zone: float,
+    vent_ref: float,
+    c1: np.ndarray,
+    s1: np.ndarray,
+    c2: np.ndarray,
+    s2: np.ndarray,
+    active: int,
+    phi0: float,
+    vent0: float,
+) -> tuple[float, float, float, int, int]:
+    """One period of the loop's strategy: (phi, vent commands, the single controller's output, active now, state)."""
+    u_out = 0.0
+    if mode == MODE_INFLATOR:
+        u_out = controller_step(c1, s1, e, e)
+        return u_out, vent0, u_out, INFLATOR, active
+    if mode == MODE_VENT:
+        u_out = controller_step(c1, s1, e, e)
+        return phi0, u_out * vent_ref, u_out, VENT, active
+    if mode == MODE_PARALLEL:
+        u1 = controller_step(c1, s1, e, e)
+        u2 = controller_step(c2, s2, e, e)
+        return u1, u2 * vent_ref, u_out, (INFLATOR if u1 > 0 else 0) | (VENT if u2 > 0 else 0), active
+    if mode == MODE_ERROR_SWITCHING:
+        u1 = controller_step(c1, s1, e if e <= -dead_zone else 0.0, e)
+        u2 = controller_step(c2, s2, e if e > 0.0 else 0.0, e)
+        return u1, u2 * vent_ref, u_out, (INFLATOR if u1 > 0 else 0) | (VENT if u2 > 0 else 0), active
+    u1 = controller_step(c1, s1, e, e)  # output switching
+    u2 = controller_step(c2, s2, e, e)
+    if active == INFLATOR and u1 <= 0.0:
+        active = NONE
+    elif active == VENT and u2 <= 0.0:
+        active = NONE
+    if active == NONE:
+        if u2 > 0.0:
+            active = VENT
+        elif u1 > 0.0 and e < -dead_zone:
+            active = INFLATOR
+    if active == INFLATOR:
+        controller_reset(s2)
+        return u1, 0.0, u_out, active, active
+    if active == VENT:
+        controller_reset(s1)
+        return 0.0, u2 * vent_ref, u_out, active, active
+    controller_reset(s1)
+    controller_reset(s2)
+    return 0.0, 0.0, u_out, active, active
 
 
 @compiled(nogil=True)
@@ -191,6 +285,18 @@ def _run(
     s2: np.ndarray,
     act: np.ndarray,
     act_state: np.ndarray,
+    feedback: int,
+    estimating: bool,
+    ep: np.ndarray,
+    ex0: np.ndarray,
+    ep0: np.ndarray,
+    eq: np.ndarray,
+    er: np.ndarray,
+    car_noise: np.ndarray,
+    fault: np.ndarray,
+    fault_noise: np.ndarray,
+    monitoring: bool,
+    mon: np.ndarray,
     states: np.ndarray,
     outputs: np.ndarray,
     phi: np.ndarray,
@@ -199,7 +305,8 @@ def _run(
     log_output: np.ndarray,
     log_active: np.ndarray,
     log_k: np.ndarray,
-) -> tuple[int, int, int]:
+    log_estimate: np.ndarray,
+) -> tuple[int, int, int, int, int]:
     n = t.shape[0]
     work = np.empty((6, x0.shape[0]))
     y_work = np.empty(outputs.shape[1])
@@ -208,53 +315,44 @@ def _run(
     x = x0.copy()
     states[0, :] = x
     held_phi, held_vent = orig_phi[0], orig_vent[0]
+    expected_phi, expected_vent = held_phi, held_vent
+    # the estimator: its state, covariance and the measured vehicle acceleration, one period late
+    xe = ex0.copy()
+    cov = np.diag(ep0)
+    e_grid = np.array([dt, dt])
+    e_table = np.zeros(n + 2)
+    z = np.empty(N_MEAS)
+    innovation = np.zeros(N_MEAS)
+    fault_state = np.zeros(FAULT_STATE_SIZE)
+    mon_state = np.zeros(7)
+    fallen, detect_k, reason = False, -1, 0
     active = NONE
     m = 0
     for k in range(n):
         tk = t[k]
         dynamics.evaluate(tk, x, held_phi, held_vent, p, pulse_grid, pulse_a, dx, y_meas)
+        estimate = np.nan
+        if estimating:
+            e_table[k] = y_meas[_VEHICLE] + car_noise[k, 3]
+            z[0] = y_meas[_PRESSURE] + car_noise[k, 0]
+            z[1] = y_meas[_BELT] + car_noise[k, 1]
+            z[2] = x[_PAYOUT] + car_noise[k, 2]
+            estimate = ekf_update(tk, xe, cov, z, expected_phi, expected_vent, ep, e_grid, e_table, er, innovation)
+        log_estimate[k] = estimate
+        reading = sensor_fault(fault, fault_state, tk, y_meas[_HEAD] + noise[k], fault_noise[k])
+        signal = estimate if feedback == 1 else reading
         if t_start <= tk < t_end:
-            e = ref[k] - (y_meas[_HEAD] + noise[k])
-            u_out = 0.0
-            if mode == MODE_INFLATOR:
-                u_out = controller_step(c1, s1, e, e)
-                u_phi, u_vent, now = u_out, orig_vent[k], INFLATOR
-            elif mode == MODE_VENT:
-                u_out = controller_step(c1, s1, e, e)
-                u_phi, u_vent, now = orig_phi[k], u_out * vent_ref, VENT
-            elif mode == MODE_PARALLEL:
-                u1 = controller_step(c1, s1, e, e)
-                u2 = controller_step(c2, s2, e, e)
-                now = (INFLATOR if u1 > 0 else 0) | (VENT if u2 > 0 else 0)
-                u_phi, u_vent = u1, u2 * vent_ref
-            elif mode == MODE_ERROR_SWITCHING:
-                u1 = controller_step(c1, s1, e if e <= -dead_zone else 0.0, e)
-                u2 = controller_step(c2, s2, e if e > 0.0 else 0.0, e)
-                now = (INFLATOR if u1 > 0 else 0) | (VENT if u2 > 0 else 0)
-                u_phi, u_vent = u1, u2 * vent_ref
-            else:  # output switching
-                u1 = controller_step(c1, s1, e, e)
-                u2 = controller_step(c2, s2, e, e)
-                if active == INFLATOR and u1 <= 0.0:
-                    active = NONE
-                elif active == VENT and u2 <= 0.0:
-                    active = NONE
-                if active == NONE:
-                    if u2 > 0.0:
-                        active = VENT
-                    elif u1 > 0.0 and e < -dead_zone:
-                        active = INFLATOR
-                if active == INFLATOR:
-                    controller_reset(s2)
-                    u_phi, u_vent = u1, 0.0
-                elif active == VENT:
-                    controller_reset(s1)
-                    u_phi, u_vent = 0.0, u2 * vent_ref
-                else:
-                    controller_reset(s1)
-                    controller_reset(s2)
-                    u_phi, u_vent = 0.0, 0.0
-                now = active
+            if monitoring and not fallen:
+                code = monitor_step(mon, mon_state, signal, estimate, held_vent, expected_vent, innovation[0])
+                if code > 0:
+                    fallen, detect_k, reason = True, k, code
+            e = ref[k] - signal
+            if fallen:  # the fallback: the conventional airbag's schedule, through the actuators
+                u_phi, u_vent, u_out, now = orig_phi[k], orig_vent[k], 0.0, NONE
+            else:
+                u_phi, u_vent, u_out, now, active = _strategy(
+                    mode, e, dead_zone, vent_ref, c1, s1, c2, s2, active, orig_phi[k], orig_vent[k]
+                )
             u_phi, u_vent = actuator_step(act, act_state, u_phi, u_vent, orig_phi[k], orig_vent[k], dt)
             log_error[m] = e
             log_output[m] = u_out
@@ -263,6 +361,8 @@ def _run(
             m += 1
         else:
             u_phi, u_vent = orig_phi[k], orig_vent[k]
+        expected_phi, expected_vent = u_phi, u_vent
+        u_phi, u_vent = actuator_fault(fault, fault_state, tk, u_phi, u_vent)
         phi[k] = u_phi
         vent[k] = u_vent
         held_phi, held_vent = u_phi, u_vent
@@ -270,11 +370,13 @@ def _run(
             dynamics.evaluate(tk, x, held_phi, held_vent, p, pulse_grid, pulse_a, dx, outputs[k])
             break
         dynamics.advance(tk, x, dt, substeps, u_phi, u_vent, p, pulse_grid, pulse_a, outputs[k], work, y_work)
+        if estimating:
+            ekf_predict(tk, xe, cov, dt, substeps, expected_phi, expected_vent, ep, e_grid, e_table, eq)
         states[k + 1, :] = x
         bad = dynamics.check_state(x, limits)
         if bad >= 0:
-            return k + 1, bad, m
-    return -1, -1, m
+            return k + 1, bad, m, detect_k, reason
+    return -1, -1, m, detect_k, reason
 
 
 def run_program(
@@ -297,18 +399,29 @@ def run_program(
 
     t = model.instants(end_time_s)
     n = t.size
+    scenario = model.scenario
+    sim = scenario.simulation
     n_states, n_outputs = dynamics.N_STATES, dynamics.N_OUTPUTS
     states, outputs = np.empty((n, n_states)), np.empty((n, n_outputs))
     phi, vent = np.empty(n), np.empty(n)
     noise = model.noise(n, seed)
     orig_phi, orig_vent = original.sample(t)
     ref = np.interp(t, program.reference.time_s, program.reference.accel_mps2)
-    logs = np.empty(n), np.empty(n), np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
-    sim = model.scenario.simulation
-    step, bad, m = _run(
+    logs = np.empty(n), np.empty(n), np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64), np.empty(n)
+    est = program.estimator or estimator_setup(model, scenario.sensors)
+    valve = program.actuator_params or ActuatorParams()
+    fault = fault_vector(
+        scenario.fault,
+        vent_area_m2=scenario.inputs.vent_area_m2,
+        bandwidth_hz=valve.vent_bandwidth_hz,
+        rate_m2_per_s=valve.vent_rate_m2_per_s,
+        dt_s=sim.control_dt_s,
+    )
+    monitor = program.monitor.vector(sim.control_dt_s) if program.monitor is not None else np.zeros(9)
+    step, bad, m, detect_k, reason = _run(
         t,
         sim.control_dt_s,
-        initial_state(model.scenario),
+        initial_state(scenario),
         sim.substeps,
         model.params,
         *model.pulse_table,
@@ -328,6 +441,18 @@ def run_program(
         _state(program.second if program.second.size else program.first),
         program.actuators,
         actuator_state(),
+        FEEDBACKS.index(program.feedback),
+        program.estimates,
+        est.params,
+        est.x0,
+        est.p0_diag,
+        est.q_diag,
+        est.r_diag,
+        scenario.sensors.noise(n) if program.estimates else np.zeros((n, 4)),
+        fault,
+        scenario.fault.noise(n),
+        program.monitor is not None,
+        monitor,
         states,
         outputs,
         phi,
@@ -336,7 +461,15 @@ def run_program(
     )
     if step >= 0:
         raise diverged(float(t[step]), bad, float(states[step, bad]))
-    log = ProgramLog(time_s=t[logs[3][:m]], error_mps2=logs[0][:m], output=logs[1][:m], active=logs[2][:m])
+    log = ProgramLog(
+        time_s=t[logs[3][:m]],
+        error_mps2=logs[0][:m],
+        output=logs[1][:m],
+        active=logs[2][:m],
+        estimate_mps2=logs[4],
+        detect_s=float(t[detect_k]) if detect_k >= 0 else math.nan,
+        reason=MONITOR_REASONS[reason],
+    )
     result = SimulationResult(
         time_s=t,
         outputs=outputs,

@@ -33,7 +33,7 @@ from ..crash.actuators import ActuatorParams
 from ..crash.inputs import InputSchedule
 from ..plant import Measurement, Plant
 from ..reference import ReferenceProfile
-from .closed_loop import Actuation, ClosedLoopResult
+from .closed_loop import Actuation, ClosedLoopResult, Supervision
 from .design import DEFAULT_INPUT_LIMITS
 from .discrete import AntiWindup, DiscreteController
 from .loopshaping import LoopShapingController
@@ -85,7 +85,7 @@ NONE, INFLATOR, VENT = 0, 1, 2
 
 
 @dataclass
-class DualInputLoop:
+class DualInputLoop(Supervision):
     """Inflator and vent controllers with a strategy, as a crash-model controller.
 
     Parameters
@@ -174,16 +174,20 @@ class DualInputLoop:
             vent_reference_m2=self.vent_reference_m2,
             reference=self.reference,
             actuators=self.actuation.vector,
+            actuator_params=self.actuators,
+            **self.supervision(),  # type: ignore[arg-type]
         )
 
     def record(self, log: ProgramLog) -> None:
         """The logs of a compiled run, as :meth:`command` keeps them."""
+        self.record_supervision(log)
         self.log_time = log.time_s.tolist()
         self.log_error = log.error_mps2.tolist()
         self.log_active = log.active.tolist()
 
     def command(self, measurement: Measurement) -> tuple[float, float]:
         """Inputs for the coming period: (phi_in [kg/s], A_v [m^2])."""
+        self.check_stepwise()
         t = measurement.time_s
         if not self.reference.control_start_s <= t < self.reference.end_s:
             phi0, vent0 = (float(v[0]) for v in self.original.sample(np.array([t])))
@@ -237,7 +241,7 @@ class DualInputResult:
 def run_dual_input(model: Plant, loop: DualInputLoop) -> DualInputResult:
     """Run the crash with both controllers under ``loop.strategy``."""
     sim = model.simulate(controller=loop)
-    closed = ClosedLoopResult.from_run(sim, loop.reference)
+    closed = ClosedLoopResult.from_run(sim, loop.reference, loop)
     active = np.asarray(loop.log_active, dtype=np.int64)
     times = np.asarray(loop.log_time, dtype=float)
     changes = np.nonzero(np.diff(active) != 0)[0] + 1

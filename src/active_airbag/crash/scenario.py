@@ -17,10 +17,24 @@ from .parameters import (
     WheelParams,
 )
 from .pulse import AnalyticPulse, BarrierPulse, Ev5Pulse, IsoMmePulse, TabulatedPulse
+from .sensors import FaultParams, SensorParams
 
 __all__ = ["SECTIONS", "Scenario"]
 
-SECTIONS = ("pulse", "occupant", "seat", "belt", "airbag", "gas", "wheel", "inputs", "actuators", "simulation")
+SECTIONS = (
+    "pulse",
+    "occupant",
+    "seat",
+    "belt",
+    "airbag",
+    "gas",
+    "wheel",
+    "inputs",
+    "actuators",
+    "sensors",
+    "fault",
+    "simulation",
+)
 """Parameter groups of a scenario, in the order a scenario file lists them."""
 
 
@@ -44,6 +58,8 @@ class Scenario:
     wheel: WheelParams = field(default_factory=WheelParams)
     inputs: OriginalInputs = field(default_factory=OriginalInputs)
     actuators: ActuatorParams = field(default_factory=ActuatorParams)
+    sensors: SensorParams = field(default_factory=SensorParams)
+    fault: FaultParams = field(default_factory=FaultParams)
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
 
     def __post_init__(self) -> None:
@@ -61,6 +77,7 @@ class Scenario:
                 f"seat.track_offset_m = {self.seat.track_offset_m!r}: puts the knees into the bolster "
                 f"(at most occupant.knee_gap_m = {self.occupant.knee_gap_m!r} m)"
             )
+        self.fault.check_onset(self.simulation.end_time_s)
 
     @property
     def initial_head_wheel_distance_m(self) -> float:

@@ -1,0 +1,305 @@
+"""The head's deceleration from signals a car has: an extended Kalman filter on the crash model.
+
+No car measures the occupant's head acceleration. It has the vehicle's
+acceleration, the bag pressure, the belt payout and the belt force
+(:class:`~active_airbag.crash.sensors.SensorParams`). The crash model
+says how they hang together: the vehicle's deceleration drives the occupant
+forward against the belt (its force and payout) and into the bag (its
+pressure), and the head's deceleration follows from the same state. The
+estimator runs the crash model of the car's nominal occupant (its occupant
+class and seat track) as the process model of an extended Kalman filter
+(Simon, *Optimal State Estimation*, 2006, ch. 13), once per control period:
+
+* predict: x^- = f(x, u, a_v) with the model's own RK4 step over the
+  period, the inputs that were commanded and the *measured* vehicle
+  acceleration (held one period late: the estimator interpolates between
+  the last two samples); P^- = F P F^T + Q, F = df/dx by forward
+  differences of that step;
+* update with z = (p_bag, F_belt, payout): K = P^- H^T (H P^- H^T + R)^-1,
+  x = x^- + K (z - h(x^-)), P = (I - K H) P^- (I - K H)^T + K R K^T
+  (Joseph form), H = dh/dx by forward differences of the model's outputs;
+* the estimate of the head's acceleration is the model's output at x.
+
+Q is diagonal: the occupant's and the panel's velocities take
+(q_a dt)^2 (``occupant_process_mps2``), the gas mass (q_m dt)^2 and its
+energy (c_p T_inflator q_m dt)^2 (``gas_process_kg_per_s``), the belt
+payout (q_a dt^2)^2. R holds the sensors' noise variances (with a floor
+so that a noise-free sensor is still a finite-gain update).
+
+The filter is compiled (:func:`ekf_predict`, :func:`ekf_update`) and runs
+inside the compiled closed loop; :func:`estimate_run` runs it over a
+recorded crash, for its error against the true head acceleration.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .._compile import compiled
+from ..crash import dynamics
+from ..crash.layout import Output, Param, State
+
+if TYPE_CHECKING:
+    from ..crash.model import CrashModel
+    from ..crash.sensors import SensorParams
+    from ..plant import SimulationResult
+
+__all__ = ["EstimatorSetup", "ekf_predict", "ekf_update", "estimate_run", "estimator_setup", "head_estimate"]
+
+FloatArray = NDArray[np.float64]
+
+N_MEAS = 3
+"""Measurements of the update: bag pressure, shoulder belt force, belt payout."""
+
+_P_OUT, _BELT_OUT, _HEAD_OUT = int(Output.PRESSURE), int(Output.SHOULDER_BELT_FORCE), int(Output.HEAD_ACCEL)
+_PAY = int(State.BELT_PAYOUT)
+_M, _E, _U = int(State.GAS_MASS), int(State.GAS_ENERGY), int(State.UNFOLDED_DEPTH)
+
+_STEP_SCALE = np.array([0.1, 0.1, 0.1, 1.0, 1.0, 1.0, 0.1, 1.0, 0.1, 0.01, 1.0e3, 0.01, 0.01, 0.01, 0.01, 0.01])
+"""Typical size of each state, for the forward-difference steps (1e-6 of it, or of the state if larger)."""
+
+_R_FLOOR = np.array([10.0**2, 1.0**2, 1.0e-5**2])
+"""Smallest measurement variances (Pa^2, N^2, m^2)."""
+
+
+@dataclass(frozen=True, eq=False)
+class EstimatorSetup:
+    """The estimator's numbers for one run: its model, its noise covariances and its start.
+
+    Attributes
+    ----------
+    params : ndarray
+        The nominal occupant's packed crash model (:func:`~active_airbag.crash.model.pack_parameters`).
+    x0 : ndarray
+        Its initial state.
+    q_diag : ndarray
+        Process noise covariance per period (diagonal).
+    r_diag : ndarray
+        Measurement noise covariance (diagonal): pressure, belt force, payout.
+    p0_diag : ndarray
+        Initial state covariance (diagonal).
+    """
+
+    params: FloatArray
+    x0: FloatArray
+    q_diag: FloatArray
+    r_diag: FloatArray
+    p0_diag: FloatArray
+
+
+def estimator_setup(model: CrashModel, sensors: SensorParams) -> EstimatorSetup:
+    """The estimator of ``model`` (the car's nominal occupant and seat) with ``sensors``' noise."""
+    from ..crash.model import initial_state
+
+    s = model.scenario
+    dt = s.simulation.control_dt_s
+    q = np.zeros(dynamics.N_STATES)
+    qa = sensors.occupant_process_mps2 * dt
+    for i in (State.PELVIS_V, State.PANEL_VELOCITY):
+        q[i] = qa**2
+    # the rotations: the same acceleration at the bodies' lever arms (torso CG, head CG)
+    q[State.TORSO_RATE] = (qa / float(model.params[Param.L_TORSO_CG])) ** 2
+    q[State.HEAD_RATE] = (qa / float(model.params[Param.L_HEAD_CG])) ** 2
+    qm = sensors.gas_process_kg_per_s * dt
+    cp = s.gas.gas_constant_j_per_kgk + s.gas.cv_j_per_kgk
+    q[State.GAS_MASS] = qm**2
+    q[State.GAS_ENERGY] = (cp * s.gas.inflator_gas_temperature_k * qm) ** 2
+    q[State.BELT_PAYOUT] = (sensors.occupant_process_mps2 * dt * dt) ** 2
+    r = np.maximum(
+        np.array([sensors.pressure_noise_pa, sensors.belt_force_noise_n, sensors.payout_noise_m]) ** 2, _R_FLOOR
+    )
+    p0 = (1.0e-3 * _STEP_SCALE) ** 2
+    return EstimatorSetup(params=model.params, x0=initial_state(s), q_diag=q, r_diag=r, p0_diag=p0)
+
+
+@compiled()
+def _measure(x: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:
+    out[0] = y[_P_OUT]
+    out[1] = y[_BELT_OUT]
+    out[2] = x[_PAY]
+
+
+@compiled()
+def _limit(x: np.ndarray, x_prior: np.ndarray) -> None:
+    """Keep an updated state physical: gas mass and energy positive, the bag's depth not shrinking below zero."""
+    if x[_M] <= 0.0:
+        x[_M] = 0.5 * x_prior[_M]
+    if x[_E] <= 0.0:
+        x[_E] = 0.5 * x_prior[_E]
+    if x[_U] < 0.0:
+        x[_U] = 0.0
+
+
+@compiled()
+def ekf_update(
+    t: float,
+    x: np.ndarray,
+    cov: np.ndarray,
+    z: np.ndarray,
+    phi: float,
+    vent: float,
+    p: np.ndarray,
+    grid: np.ndarray,
+    table: np.ndarray,
+    r_diag: np.ndarray,
+    innovation: np.ndarray,
+) -> float:
+    """Correct ``x``/``cov`` in place with the measurements ``z`` at ``t``; the estimated head acceleration.
+
+    ``innovation`` gets z - h(x^-) (pressure [Pa], belt force [N], payout [m]).
+    """
+    n = x.shape[0]
+    dx = np.empty(n)
+    y = np.empty(dynamics.N_OUTPUTS)
+    h0 = np.empty(N_MEAS)
+    hi = np.empty(N_MEAS)
+    dynamics.evaluate(t, x, phi, vent, p, grid, table, dx, y)
+    _measure(x, y, h0)
+    jac = np.empty((N_MEAS, n))
+    xp = x.copy()
+    for i in range(n):
+        step = 1.0e-6 * max(abs(x[i]), _STEP_SCALE[i])
+        xp[i] = x[i] + step
+        dynamics.evaluate(t, xp, phi, vent, p, grid, table, dx, y)
+        _measure(xp, y, hi)
+        for j in range(N_MEAS):
+            jac[j, i] = (hi[j] - h0[j]) / step
+        xp[i] = x[i]
+    pht = cov @ jac.T
+    s_mat = jac @ pht
+    for j in range(N_MEAS):
+        s_mat[j, j] += r_diag[j]
+        innovation[j] = z[j] - h0[j]
+    gain = pht @ np.linalg.inv(s_mat)
+    prior = x.copy()
+    x += gain @ innovation
+    _limit(x, prior)
+    ikh = np.eye(n) - gain @ jac
+    kr = gain * r_diag
+    cov[:, :] = ikh @ cov @ ikh.T + kr @ gain.T
+    dynamics.evaluate(t, x, phi, vent, p, grid, table, dx, y)
+    return y[_HEAD_OUT]
+
+
+@compiled()
+def head_estimate(
+    t: float, x: np.ndarray, phi: float, vent: float, p: np.ndarray, grid: np.ndarray, table: np.ndarray
+) -> float:
+    """The estimator's head acceleration at ``x`` [m/s^2]."""
+    dx = np.empty(x.shape[0])
+    y = np.empty(dynamics.N_OUTPUTS)
+    dynamics.evaluate(t, x, phi, vent, p, grid, table, dx, y)
+    return y[_HEAD_OUT]
+
+
+@compiled()
+def ekf_predict(
+    t: float,
+    x: np.ndarray,
+    cov: np.ndarray,
+    dt: float,
+    substeps: int,
+    phi: float,
+    vent: float,
+    p: np.ndarray,
+    grid: np.ndarray,
+    table: np.ndarray,
+    q_diag: np.ndarray,
+) -> None:
+    """Advance ``x``/``cov`` in place over one period with the held inputs (module docstring)."""
+    n = x.shape[0]
+    work = np.empty((6, n))
+    y = np.empty(dynamics.N_OUTPUTS)
+    y_work = np.empty(dynamics.N_OUTPUTS)
+    base = x.copy()
+    dynamics.advance(t, x, dt, substeps, phi, vent, p, grid, table, y, work, y_work)
+    jac = np.empty((n, n))
+    xp = np.empty(n)
+    for i in range(n):
+        xp[:] = base
+        step = 1.0e-6 * max(abs(base[i]), _STEP_SCALE[i])
+        xp[i] += step
+        dynamics.advance(t, xp, dt, substeps, phi, vent, p, grid, table, y, work, y_work)
+        for j in range(n):
+            jac[j, i] = (xp[j] - x[j]) / step
+    cov[:, :] = jac @ cov @ jac.T
+    for i in range(n):
+        cov[i, i] += q_diag[i]
+
+
+@compiled()
+def _estimate(
+    t: np.ndarray,
+    dt: float,
+    substeps: int,
+    p: np.ndarray,
+    x0: np.ndarray,
+    p0: np.ndarray,
+    q_diag: np.ndarray,
+    r_diag: np.ndarray,
+    z: np.ndarray,
+    vehicle: np.ndarray,
+    phi: np.ndarray,
+    vent: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    n = t.shape[0]
+    x = x0.copy()
+    cov = np.diag(p0)
+    grid = np.array([dt, dt])
+    table = np.zeros(n + 2)
+    innovation = np.empty(N_MEAS)
+    held_phi, held_vent = phi[0], vent[0]
+    for k in range(n):
+        table[k] = vehicle[k]
+        out[k] = ekf_update(t[k], x, cov, z[k], held_phi, held_vent, p, grid, table, r_diag, innovation)
+        held_phi, held_vent = phi[k], vent[k]
+        if k < n - 1:
+            ekf_predict(t[k], x, cov, dt, substeps, held_phi, held_vent, p, grid, table, q_diag)
+
+
+def car_signals(result: SimulationResult, sensors: SensorParams) -> tuple[FloatArray, FloatArray]:
+    """A run's measured pressure, belt force and payout (n, 3), and vehicle acceleration (n,), with their noise."""
+    noise = sensors.noise(result.time_s.size)
+    z = np.column_stack(
+        [
+            result.outputs[:, _P_OUT] + noise[:, 0],
+            result.outputs[:, _BELT_OUT] + noise[:, 1],
+            result.states[:, _PAY] + noise[:, 2],
+        ]
+    )
+    return z, result.outputs[:, int(Output.VEHICLE_ACCEL)] + noise[:, 3]
+
+
+def estimate_run(model: CrashModel, result: SimulationResult, sensors: SensorParams | None = None) -> FloatArray:
+    """The estimator's head acceleration over a recorded run of ``result`` [m/s^2].
+
+    ``model`` is the estimator's (the car's nominal occupant); ``result``
+    the crash that happened (its outputs give the sensors' signals, with
+    ``sensors``' noise: the scenario's by default).
+    """
+    sensors = sensors or model.scenario.sensors
+    setup = estimator_setup(model, sensors)
+    z, vehicle = car_signals(result, sensors)
+    out = np.empty(result.time_s.size)
+    sim = model.scenario.simulation
+    _estimate(
+        result.time_s,
+        sim.control_dt_s,
+        sim.substeps,
+        setup.params,
+        setup.x0,
+        setup.p0_diag,
+        setup.q_diag,
+        setup.r_diag,
+        np.ascontiguousarray(z),
+        np.ascontiguousarray(vehicle),
+        np.ascontiguousarray(result.inflator_kg_per_s, dtype=float),
+        np.ascontiguousarray(result.vent_area_m2, dtype=float),
+        out,
+    )
+    return out
