@@ -28,7 +28,6 @@ from .controllers.design import (
     identify_along,
 )
 from .controllers.discrete import AntiWindup
-from .controllers.monitor import MonitorParams
 from .controllers.dual import (
     DeadZoneSweep,
     DualInputLoop,
@@ -42,6 +41,7 @@ from .controllers.dual import (
     run_dual_input,
     sweep_dead_zone,
 )
+from .controllers.monitor import MonitorParams
 from .crash.actuators import ActuatorParams
 from .evaluation import CrashSummary, summarize
 from .plant import Plant, SimulationResult

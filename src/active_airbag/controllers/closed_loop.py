@@ -36,10 +36,10 @@ if TYPE_CHECKING:
 
 __all__ = [
     "ClosedLoopResult",
-    "SupervisionOutcome",
     "LtiLoopResult",
     "SingleInputLoop",
     "Supervision",
+    "SupervisionOutcome",
     "run_single_input",
     "simulate_lti",
     "tracking_in_band",
@@ -83,6 +83,7 @@ class Supervision:
     estimator: EstimatorSetup | None = field(default=None, kw_only=True)
     detect_s: float = field(default=math.nan, init=False)
     reason: str = field(default="", init=False)
+    fallback: str = field(default="", init=False)
     estimate_mps2: FloatArray | None = field(default=None, init=False)
 
     def supervision(self) -> dict[str, object]:
@@ -91,7 +92,8 @@ class Supervision:
 
     def record_supervision(self, log: ProgramLog) -> None:
         """Keep what the compiled run's estimator and monitor logged."""
-        self.detect_s, self.reason, self.estimate_mps2 = log.detect_s, log.reason, log.estimate_mps2
+        self.detect_s, self.reason, self.fallback = log.detect_s, log.reason, log.fallback
+        self.estimate_mps2 = log.estimate_mps2
 
     def check_stepwise(self) -> None:
         """Refuse a Python-loop run (a plant of one's own) of what only the compiled loop does."""
@@ -222,7 +224,9 @@ class SupervisionOutcome:
     detect_s : float
         When the monitor tripped [s] (NaN: never, or no monitor).
     reason : str
-        Which check tripped (:data:`~active_airbag.controllers.monitor.MONITOR_REASONS`).
+        Which check tripped first (:data:`~active_airbag.controllers.monitor.MONITOR_REASONS`).
+    fallback : str
+        Where the loop ended (:data:`~active_airbag.controllers.monitor.FALLBACKS`; empty: no fallback).
     """
 
     feedback: str = "head"
@@ -230,6 +234,7 @@ class SupervisionOutcome:
     estimate_error_peak_mps2: float = math.nan
     detect_s: float = math.nan
     reason: str = ""
+    fallback: str = ""
 
     @classmethod
     def of(cls, loop: Supervision, simulation: SimulationResult, reference: ReferenceProfile) -> SupervisionOutcome:
@@ -248,6 +253,7 @@ class SupervisionOutcome:
             estimate_error_peak_mps2=peak,
             detect_s=loop.detect_s,
             reason=loop.reason,
+            fallback=loop.fallback,
         )
 
     def to_json(self) -> dict[str, object]:
@@ -263,6 +269,7 @@ class SupervisionOutcome:
             "detected": not math.isnan(self.detect_s),
             "t_detect_s": num(self.detect_s),
             "monitor_reason": self.reason or None,
+            "fallback": self.fallback or None,
         }
 
 
@@ -305,7 +312,9 @@ class ClosedLoopResult:
             tracking_in_band_percent=tracking_in_band(simulation.time_s, simulation.head_accel_mps2, ref),
             gas_used_kg=float(np.sum(simulation.inflator_kg_per_s[:-1]) * simulation.dt_s),
             max_vent_area_m2=float(np.max(simulation.vent_area_m2)),
-            supervision=SupervisionOutcome.of(loop, simulation, reference) if loop is not None else SupervisionOutcome(),
+            supervision=SupervisionOutcome.of(loop, simulation, reference)
+            if loop is not None
+            else SupervisionOutcome(),
         )
 
     def to_json(self) -> dict[str, object]:

@@ -40,7 +40,17 @@ from ..crash.actuators import ActuatorParams, actuator_state, actuator_step
 from ..crash.layout import Output, State
 from ..crash.sensors import FAULT_STATE_SIZE, actuator_fault, fault_vector, sensor_fault
 from ..estimation.ekf import N_MEAS, EstimatorSetup, ekf_predict, ekf_update, estimator_setup
-from .monitor import MONITOR_REASONS, MonitorParams, monitor_step
+from .monitor import (
+    ACTUATOR_CHECKS,
+    FALLBACK_CONVENTIONAL,
+    FALLBACK_ESTIMATED,
+    FALLBACK_NONE,
+    FALLBACKS,
+    MONITOR_REASONS,
+    MonitorParams,
+    monitor_state,
+    monitor_step,
+)
 
 if TYPE_CHECKING:
     from ..crash.inputs import InputSchedule
@@ -191,8 +201,9 @@ class ProgramLog:
 
     ``estimate_mps2`` is the estimator's head acceleration at every instant
     of the run (NaN without an estimator); ``detect_s`` when the monitor
-    tripped (NaN: never) and ``reason`` which check
-    (:data:`~active_airbag.controllers.monitor.MONITOR_REASONS`).
+    tripped (NaN: never), ``reason`` which check first
+    (:data:`~active_airbag.controllers.monitor.MONITOR_REASONS`) and
+    ``fallback`` where the loop ended (:data:`~active_airbag.controllers.monitor.FALLBACKS`).
     """
 
     time_s: FloatArray
@@ -202,6 +213,7 @@ class ProgramLog:
     estimate_mps2: FloatArray
     detect_s: float
     reason: str
+    fallback: str
 
 
 def _state(vector: FloatArray) -> FloatArray:
@@ -324,8 +336,8 @@ def _run(
     z = np.empty(N_MEAS)
     innovation = np.zeros(N_MEAS)
     fault_state = np.zeros(FAULT_STATE_SIZE)
-    mon_state = np.zeros(7)
-    fallen, detect_k, reason = False, -1, 0
+    mon_state = monitor_state()
+    level, detect_k, reason = FALLBACK_NONE, -1, 0
     active = NONE
     m = 0
     for k in range(n):
@@ -340,14 +352,17 @@ def _run(
             estimate = ekf_update(tk, xe, cov, z, expected_phi, expected_vent, ep, e_grid, e_table, er, innovation)
         log_estimate[k] = estimate
         reading = sensor_fault(fault, fault_state, tk, y_meas[_HEAD] + noise[k], fault_noise[k])
-        signal = estimate if feedback == 1 else reading
+        if t_start <= tk < t_end and monitoring and level < FALLBACK_CONVENTIONAL:
+            sensor = feedback == 0 and level == FALLBACK_NONE
+            code = monitor_step(mon, mon_state, reading, estimate, held_vent, expected_vent, innovation[0], sensor)
+            if code > 0:
+                if detect_k < 0:
+                    detect_k, reason = k, code
+                level = FALLBACK_CONVENTIONAL if code >= ACTUATOR_CHECKS else FALLBACK_ESTIMATED
+        signal = estimate if feedback == 1 or level == FALLBACK_ESTIMATED else reading
         if t_start <= tk < t_end:
-            if monitoring and not fallen:
-                code = monitor_step(mon, mon_state, signal, estimate, held_vent, expected_vent, innovation[0])
-                if code > 0:
-                    fallen, detect_k, reason = True, k, code
             e = ref[k] - signal
-            if fallen:  # the fallback: the conventional airbag's schedule, through the actuators
+            if level == FALLBACK_CONVENTIONAL:  # the fallback: the conventional airbag's schedule, through the actuators
                 u_phi, u_vent, u_out, now = orig_phi[k], orig_vent[k], 0.0, NONE
             else:
                 u_phi, u_vent, u_out, now, active = _strategy(
@@ -375,8 +390,8 @@ def _run(
         states[k + 1, :] = x
         bad = dynamics.check_state(x, limits)
         if bad >= 0:
-            return k + 1, bad, m, detect_k, reason
-    return -1, -1, m, detect_k, reason
+            return k + 1, bad, m, detect_k, reason * 8 + level
+    return -1, -1, m, detect_k, reason * 8 + level
 
 
 def run_program(
@@ -468,7 +483,8 @@ def run_program(
         active=logs[2][:m],
         estimate_mps2=logs[4],
         detect_s=float(t[detect_k]) if detect_k >= 0 else math.nan,
-        reason=MONITOR_REASONS[reason],
+        reason=MONITOR_REASONS[reason // 8],
+        fallback=FALLBACKS[reason % 8],
     )
     result = SimulationResult(
         time_s=t,

@@ -23,10 +23,22 @@ each control period inside the control window:
    commanded inflow apart by more than ``pressure_innovation_pa`` for
    ``persist_s`` (a late or weak inflator, a jammed vent).
 
-Once any check trips, the loop falls back for the rest of the crash: the
-controllers stop and the actuators are commanded the conventional
-airbag's own schedule (its inflator and vent), the state the toolkit's
-every comparison starts from. The thresholds are set from the fault-free
+What the loop does once a check trips, for the rest of the crash:
+
+* a head sensor check (1-4) while the car's signals agree with the
+  estimator (the pressure check holds): the head sensor is blamed and the
+  loop goes on with the *estimate* fed back (``"estimated"``); the
+  controllers keep their state;
+* an actuator check (5-6), also after the first fallback: the controllers
+  stop and the actuators are commanded the conventional airbag's own
+  schedule, its inflator and its vent (``"conventional"``).
+
+The first fallback matters: measured on the baseline, falling back to the
+conventional schedule after output switching has added gas at 35-40 ms
+gives HIC36 690 (conventional airbag: 585), since the bag then holds more
+gas than the conventional one and vents it through the smaller vent;
+going on with the estimate keeps the controlled loop's benefit
+(docs/faults.md). The thresholds are set from the fault-free
 runs of the baseline and the envelope's corners (docs/faults.md: the largest
 fault-free residuals and their margin).
 """
@@ -41,10 +53,27 @@ from .._compile import compiled
 from .._validation import bounded, validate
 from ..constants import GRAVITY_MPS2 as G
 
-__all__ = ["MONITOR_REASONS", "MonitorParams", "monitor_state", "monitor_step"]
+__all__ = [
+    "ACTUATOR_CHECKS",
+    "FALLBACKS",
+    "FALLBACK_CONVENTIONAL",
+    "FALLBACK_ESTIMATED",
+    "FALLBACK_NONE",
+    "MONITOR_REASONS",
+    "MonitorParams",
+    "monitor_state",
+    "monitor_step",
+]
 
 MONITOR_REASONS = ("", "range", "jump", "stuck", "residual", "vent", "pressure")
 """What tripped the monitor, by code (0: nothing)."""
+
+ACTUATOR_CHECKS = 5
+"""Codes from here on are actuator checks (the conventional fallback); below, head sensor checks."""
+
+FALLBACKS = ("", "estimated", "conventional")
+"""Where a monitored loop ended: not fallen back, on the estimate, on the conventional schedule."""
+FALLBACK_NONE, FALLBACK_ESTIMATED, FALLBACK_CONVENTIONAL = range(3)
 
 # vector: [max accel, max jump per period, stuck periods, residual abs, residual share, persist periods,
 #          vent abs, vent share, pressure]
@@ -107,6 +136,7 @@ class MonitorParams:
         )
 
 
+@compiled()
 def monitor_state() -> np.ndarray:
     """A fresh monitor state."""
     return np.zeros(7)
@@ -127,12 +157,17 @@ def monitor_step(
     vent_position: float,
     vent_expected: float,
     pressure_gap: float,
+    sensor: bool,
 ) -> int:
-    """One period of the checks (module docstring); the code of the first that trips (0: none)."""
-    if abs(reading) > m[_AMAX]:
-        return 1
+    """One period of the checks (module docstring); the code of the first that trips (0: none).
+
+    ``sensor``: whether the head sensor is checked (checks 1-4); not once
+    the loop feeds back the estimate.
+    """
     code = 0
-    if s[_HAVE] != 0.0:
+    if sensor and abs(reading) > m[_AMAX]:
+        code = 1
+    if sensor and s[_HAVE] != 0.0:
         change = abs(reading - s[_LAST])
         if change > m[_JUMP]:
             code = 2
@@ -146,12 +181,12 @@ def monitor_step(
             s[_STUCKN] = 0.0
     s[_LAST] = reading
     s[_HAVE] = 1.0
-    gap = abs(reading - estimate) > m[_RABS] + m[_RREL] * abs(estimate)
+    gap = sensor and abs(reading - estimate) > m[_RABS] + m[_RREL] * abs(estimate)
     if _persist(s, _RESN, gap, m[_NPERSIST]) and code == 0:
         code = 4
     vgap = abs(vent_position - vent_expected) > m[_VABS] + m[_VREL] * abs(vent_expected)
-    if _persist(s, _VENTN, vgap, m[_NPERSIST]) and code == 0:
+    if _persist(s, _VENTN, vgap, m[_NPERSIST]):
         code = 5
-    if _persist(s, _PRESN, abs(pressure_gap) > m[_PINN], m[_NPERSIST]) and code == 0:
-        code = 6
+    if _persist(s, _PRESN, abs(pressure_gap) > m[_PINN], m[_NPERSIST]):
+        code = 6  # the car's signals disagree with the estimator: an actuator, whatever the head sensor says
     return code

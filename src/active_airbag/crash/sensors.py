@@ -183,6 +183,7 @@ class FaultParams:
             return np.zeros(n)
         return self.magnitude * np.random.default_rng(self.seed).standard_normal(n)
 
+
 FAULT_STATE_SIZE = 8 + 1 + round(0.05 / 1.0e-4)
 """Length of a fault's state: held values, the slow vent's state and the late inflator's delay line."""
 
@@ -258,7 +259,7 @@ def sensor_fault(f: np.ndarray, s: np.ndarray, t: float, value: float, noise: fl
 
 @compiled()
 def actuator_fault(f: np.ndarray, s: np.ndarray, t: float, phi: float, vent: float) -> tuple[float, float]:
-    """The inputs that reach the bag at ``t`` when the actuators deliver ``phi``/``vent`` (a faulty one changes them)."""
+    """The inputs that reach the bag at ``t`` when the actuators deliver ``phi``/``vent`` (a fault changes them)."""
     code = int(f[_CODE])
     if code < _VENT_SLOW or t < f[_ONSET]:
         return phi, vent
