@@ -1,4 +1,5 @@
-"""Where compiled code is cached: the user's cache folder per version, NUMBA_CACHE_DIR first, never the sources."""
+"""Where compiled code is cached: the user's cache folder per version and sources, NUMBA_CACHE_DIR first, never the
+sources' folder."""
 
 import os
 import subprocess
@@ -8,6 +9,7 @@ from pathlib import Path
 import pytest
 
 import active_airbag
+from active_airbag import _compile
 
 KERNEL = """
 from active_airbag._compile import compiled
@@ -46,7 +48,8 @@ def _cached(folder):
 def test_cache_goes_to_the_user_cache_folder_of_this_version_or_to_numba_cache_dir(tmp_path):
     done = _run(tmp_path, XDG_CACHE_HOME=str(tmp_path / "cache"))
     assert done.returncode == 0, done.stderr
-    folder = tmp_path / "cache" / "active-airbag" / active_airbag.__version__ / "numba"
+    version = f"{active_airbag.__version__}-{_compile.source_digest()}"
+    folder = tmp_path / "cache" / "active-airbag" / version / "numba"
     assert any(name.endswith(".nbi") for name in _cached(folder))
     assert _cached(tmp_path / "src") == []  # nothing written beside the sources
     # NUMBA_CACHE_DIR wins over the user cache folder (here pointed at the cache just written: it loads, fast)
@@ -62,3 +65,20 @@ def test_an_unwritable_cache_folder_still_runs(tmp_path):
     done = _run(tmp_path, XDG_CACHE_HOME=str(blocker / "cache"))
     assert done.returncode == 0, done.stderr
     assert float(done.stdout) == 6.0
+
+
+def test_the_cache_folder_changes_with_any_source_of_the_package(tmp_path, monkeypatch):
+    """A compiled caller inlines callees of other modules: a change anywhere must not load stale machine code."""
+    package = tmp_path / "pkg"
+    (package / "sub").mkdir(parents=True)
+    (package / "a.py").write_text("x = 1\n")
+    (package / "sub" / "b.py").write_text("y = 2\n")
+    monkeypatch.setattr(_compile, "__file__", str(package / "_compile.py"))
+    _compile.source_digest.cache_clear()
+    try:
+        first = _compile.source_digest()
+        (package / "sub" / "b.py").write_text("y = 3\n")
+        _compile.source_digest.cache_clear()
+        assert _compile.source_digest() != first
+    finally:
+        _compile.source_digest.cache_clear()

@@ -14,12 +14,18 @@ version, not once per process. Where the cache goes:
    sources if writable, then numba's user-wide folder); with none writable
    the functions compile in memory, once per process.
 
-Numba keys each cache entry on a hash of the source file, so a changed file
-never loads stale code; writes go through a temporary file and a rename.
+Numba keys each cache entry on the source file of the function itself, not
+on the files of the compiled functions it calls (and inlines): a changed
+callee in another module would leave its callers' cached machine code stale.
+The toolkit's folder therefore carries a digest of all its own sources
+(``<version>-<digest>``), so any change to the package's code starts a
+fresh cache; writes go through a temporary file and a rename.
 """
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import os
 import sys
 from collections.abc import Callable
@@ -31,11 +37,22 @@ from numba.core import config as _numba_config
 
 from . import __version__
 
-__all__ = ["cache_dir", "compiled"]
+__all__ = ["cache_dir", "compiled", "source_digest"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
 config: Any = _numba_config  # numba reads CACHE_DIR from here (set from NUMBA_CACHE_DIR)
+
+
+@functools.lru_cache(maxsize=1)
+def source_digest() -> str:
+    """A digest of every Python source of the package (its paths and contents), 12 hex digits."""
+    root = Path(__file__).resolve().parent
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(str(path.relative_to(root)).encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:12]
 
 
 def cache_dir() -> Path:
@@ -46,7 +63,7 @@ def cache_dir() -> Path:
         base = Path(os.environ.get("LOCALAPPDATA") or Path.home() / "AppData" / "Local")
     else:
         base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return base / "active-airbag" / __version__ / "numba"
+    return base / "active-airbag" / f"{__version__}-{source_digest()}" / "numba"
 
 
 def compiled(*, nogil: bool = False) -> Callable[[F], F]:

@@ -12,6 +12,7 @@ import json
 import math
 import os
 import sys
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
@@ -118,6 +119,7 @@ def _closed_loop(model: Plant, args: argparse.Namespace) -> tuple[ClosedLoopResu
     """The controlled crash of ``simulate --controller`` and its JSON figures."""
     from .controllers import BackCalculation, IntegratorReset
     from .controllers.dual import ErrorSwitching, OutputSwitching, Parallel
+    from .controllers.monitor import MonitorParams
     from .reference import CausalReference, ReferenceDesign, design_reference
     from .workflow import run_dual, run_input_loop
 
@@ -129,10 +131,13 @@ def _closed_loop(model: Plant, args: argparse.Namespace) -> tuple[ClosedLoopResu
         reference = CausalReference(design=design).reference(model, baseline)
     else:
         reference = design_reference(baseline, design)
+    watch = {"feedback": args.feedback, "monitor": MonitorParams() if args.monitor else None}
+    if (args.feedback != "head" or args.monitor) and not isinstance(model, CrashModel):
+        raise InputFileError("--feedback estimated and --monitor need the embedded model (its compiled loop)")
     if args.controller in ("inflator", "vent"):
         single = _designs(model, [args.controller], args, baseline)[args.controller]
         anti_windup = BackCalculation() if args.anti_windup == "back-calculation" else IntegratorReset()
-        loop = run_input_loop(model, single, reference, anti_windup=anti_windup)
+        loop = run_input_loop(model, single, reference, anti_windup=anti_windup, **watch)
         return loop, {"controller": args.controller, "reference": args.reference, **loop.to_json()}
     designs = _designs(model, ["inflator", "vent"], args, baseline)
     dead_zone = args.dead_zone_g * GRAVITY_MPS2
@@ -142,7 +147,7 @@ def _closed_loop(model: Plant, args: argparse.Namespace) -> tuple[ClosedLoopResu
         "output-switching": OutputSwitching(dead_zone),
     }
     strategy = strategies[args.controller]
-    dual = run_dual(model, designs["inflator"], designs["vent"], reference, strategy)
+    dual = run_dual(model, designs["inflator"], designs["vent"], reference, strategy, **watch)
     return dual.loop, {"controller": args.controller, "reference": args.reference, **dual.to_json()}
 
 
@@ -668,6 +673,76 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _onset_ms(text: str) -> float:
+    """``--onset-ms``: a fault onset in [0, 300) ms (checked against the crash by the scenario)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(value) and 0.0 <= value < 300.0):
+        raise argparse.ArgumentTypeError(f"{text!r}: must be an onset in [0, 300) ms")
+    return value
+
+
+def _cmd_faults(args: argparse.Namespace) -> int:
+    from .studies.faults import ONSETS_S, run_campaign
+
+    onsets = tuple(t / 1e3 for t in args.onset_ms) if args.onset_ms else ONSETS_S
+    tty = sys.stderr.isatty()
+
+    def progress(name: str) -> _StudyProgress:
+        if tty and not args.json:
+            sys.stderr.write(f"faults on the {name}:\n")
+        return _StudyProgress(enabled=tty, tty=tty)
+
+    with contextlib.ExitStack() as stack:
+        folder = args.out or stack.enter_context(tempfile.TemporaryDirectory(prefix="airbag-faults-"))
+        if args.out:
+            target = Path(args.out) / "faults.json"
+            if target.is_symlink() or (target.exists() and not target.is_file()):
+                raise InputFileError(
+                    f"--out {args.out!r}: faults.json is not a plain file; nothing is written through links"
+                )
+        campaign = run_campaign(
+            folder,
+            kinds=args.kind,
+            onsets_s=onsets,
+            corners=not args.baseline_only,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            resume=args.resume,
+            progress=progress,
+        )
+        report = campaign.to_json()
+        if args.out:
+            text = json.dumps(report, indent=2)
+            tmp = Path(args.out) / ".faults.json.tmp"
+            tmp.write_text(text + "\n", encoding="utf-8")
+            tmp.replace(Path(args.out) / "faults.json")
+    if args.json:
+        print(json.dumps(report["cases"], indent=2))
+        return 0
+    summary = report["summary"]
+    print(
+        f"{'scenario':<26} {'fault':<18} {'size':>14} {'onset':>6} {'detect':>7} {'fallback':<13} {'HIC36 conv':>10} "
+        f"{'ctrl':>6} {'mon':>6}"
+    )
+    for c in report["cases"]:
+        size = f"{c['magnitude_in_unit']:g} {c['unit']}"[:14]
+        det = f"{c['t_detect_ms']:.1f}" if c["detected"] else "-"
+        flags = ("  STRIKE" if c["wheel_contact_fallback"] else "") + ("" if c["passes"] else "  FAILS")
+        print(
+            f"{c['scenario']:<26} {c['fault']:<18} {size:>14} {c['onset_ms']:6.0f} {det:>7} {c['fallback'] or '-':<13} "
+            f"{c['hic36_conventional']:10.0f} {c['hic36_controlled']:6.0f} {c['hic36_fallback']:6.0f}{flags}"
+        )
+    print(
+        f"{summary['cases']} cases of {summary['kinds']} fault kinds: {summary['detected']} detected, "
+        f"{summary['passing']} within {summary['hic_tolerance']:g}x the conventional HIC36 without a strike; "
+        f"false alarms: {len(summary['false_alarms'])}" + (f"; wrote {args.out}/faults.json" if args.out else "")
+    )
+    return 0
+
+
 def _cmd_sweep_report(args: argparse.Namespace) -> int:
     from .studies.report import write_envelope_report
 
@@ -753,6 +828,15 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "--dead-zone-g", type=_dead_zone_g, default=2.0, help="dead zone of error and output switching [g] (default 2)"
     )
+    sim.add_argument(
+        "--feedback",
+        choices=("head", "estimated"),
+        default="head",
+        help="feed back the head sensor (thesis), or the head's deceleration estimated from the car's signals",
+    )
+    sim.add_argument(
+        "--monitor", action="store_true", help="watch the sensors and actuators and fall back on a fault (--controller)"
+    )
     sim.add_argument("--reference-scale", type=float, default=1.0, help="factor on the reference (thesis: 1.05)")
     sim.add_argument("--bandwidth", type=_bandwidth_hz, default=200.0, help="target mean bandwidth [Hz]")
     sim.add_argument("--no-tune", action="store_true", help="thesis f_i, k for --bandwidth, no tuner")
@@ -829,6 +913,19 @@ def build_parser() -> argparse.ArgumentParser:
     act.add_argument("--dead-zone-g", type=_dead_zone_g, default=2.0, help="output switching's dead zone [g]")
     act.add_argument("--json", action="store_true", help="print one JSON object")
     act.set_defaults(func=_cmd_actuators)
+    fl = sub.add_parser(
+        "faults",
+        help="fault campaign: each sensor and actuator fault with and without the monitor (baseline and corners)",
+    )
+    fl.add_argument("--kind", action="append", help="a fault kind to run (repeatable; default: all twelve)")
+    fl.add_argument("--onset-ms", type=_onset_ms, action="append", help="a fault onset [ms] (repeatable; 37, 55)")
+    fl.add_argument("--baseline-only", action="store_true", help="the thesis baseline only, not the envelope corners")
+    fl.add_argument("--out", help="folder for the campaign's studies (baseline/, corners/) and faults.json")
+    fl.add_argument("--scheduler", help="address of a Dask scheduler (tcp://HOST:PORT); a local cluster by default")
+    fl.add_argument("--workers", type=int, help="worker processes of the local cluster (one per core; 0: here)")
+    fl.add_argument("--resume", action="store_true", help="go on with the campaign in --out")
+    fl.add_argument("--json", action="store_true", help="print the cases as a JSON list")
+    fl.set_defaults(func=_cmd_faults)
     ct = sub.add_parser("crashtest", help="list the channels of an ISO-MME or EV5 crash test")
     ct.add_argument("test", help="the test's folder, header file (.mme, .EV5) or .zip")
     ct.add_argument("--json", action="store_true", help="print one JSON object")

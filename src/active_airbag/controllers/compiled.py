@@ -41,13 +41,16 @@ from ..crash.layout import Output, State
 from ..crash.sensors import FAULT_STATE_SIZE, actuator_fault, fault_vector, sensor_fault
 from ..estimation.ekf import N_MEAS, EstimatorSetup, ekf_predict, ekf_update, estimator_setup
 from .monitor import (
-    ACTUATOR_CHECKS,
+    ESTIMATOR_LOST,
     FALLBACK_CONVENTIONAL,
-    FALLBACK_ESTIMATED,
+    FALLBACK_INFLATOR_ONLY,
     FALLBACK_NONE,
+    FALLBACK_VENT_ONLY,
     FALLBACKS,
+    FIRST_ACTUATOR_CHECK,
     MONITOR_REASONS,
     MonitorParams,
+    fallback_level,
     monitor_state,
     monitor_step,
 )
@@ -337,7 +340,7 @@ def _run(
     innovation = np.zeros(N_MEAS)
     fault_state = np.zeros(FAULT_STATE_SIZE)
     mon_state = monitor_state()
-    level, detect_k, reason = FALLBACK_NONE, -1, 0
+    level, detect_k, reason, on_estimate = FALLBACK_NONE, -1, 0, False
     active = NONE
     m = 0
     for k in range(n):
@@ -349,25 +352,44 @@ def _run(
             z[0] = y_meas[_PRESSURE] + car_noise[k, 0]
             z[1] = y_meas[_BELT] + car_noise[k, 1]
             z[2] = x[_PAYOUT] + car_noise[k, 2]
-            estimate = ekf_update(tk, xe, cov, z, expected_phi, expected_vent, ep, e_grid, e_table, er, innovation)
+            estimate = ekf_update(tk, xe, cov, z, expected_phi, held_vent, ep, e_grid, e_table, er, innovation)
+            if not math.isfinite(estimate):  # the filter is lost: no estimate, no estimator checks from here on
+                estimating = False
         log_estimate[k] = estimate
         reading = sensor_fault(fault, fault_state, tk, y_meas[_HEAD] + noise[k], fault_noise[k])
-        if t_start <= tk < t_end and monitoring and level < FALLBACK_CONVENTIONAL:
-            sensor = feedback == 0 and level == FALLBACK_NONE
+        if t_start <= tk < t_end and monitoring and level != FALLBACK_CONVENTIONAL:
+            sensor = feedback == 0 and level == FALLBACK_NONE  # once a fallback is taken the estimate is not trusted
             code = monitor_step(mon, mon_state, reading, estimate, held_vent, expected_vent, innovation[0], sensor)
             if code > 0:
                 if detect_k < 0:
                     detect_k, reason = k, code
-                level = FALLBACK_CONVENTIONAL if code >= ACTUATOR_CHECKS else FALLBACK_ESTIMATED
-        signal = estimate if feedback == 1 or level == FALLBACK_ESTIMATED else reading
+                level = fallback_level(level, code)
+                on_estimate = on_estimate or code < FIRST_ACTUATOR_CHECK
+        signal = estimate if feedback == 1 or on_estimate else reading
+        if not math.isfinite(signal) and level != FALLBACK_CONVENTIONAL:  # the estimate fed back is lost
+            if detect_k < 0:
+                detect_k, reason = k, ESTIMATOR_LOST
+            level = FALLBACK_CONVENTIONAL
         if t_start <= tk < t_end:
             e = ref[k] - signal
-            if level == FALLBACK_CONVENTIONAL:  # the fallback: the conventional airbag's schedule, through the actuators
+            now_mode = mode
+            ca, sa, cb, sb = c1, s1, c2, s2
+            if level == FALLBACK_VENT_ONLY:  # the inflator failed: the vent's controller alone, no more gas
+                now_mode = MODE_VENT if mode != MODE_INFLATOR else -1
+                if mode != MODE_VENT:
+                    ca, sa = c2, s2
+            elif level == FALLBACK_INFLATOR_ONLY:  # the vent failed: the inflator's controller alone
+                now_mode = MODE_INFLATOR if mode != MODE_VENT else -1
+            if level == FALLBACK_CONVENTIONAL or now_mode < 0:  # the conventional schedule, through the actuators
                 u_phi, u_vent, u_out, now = orig_phi[k], orig_vent[k], 0.0, NONE
             else:
                 u_phi, u_vent, u_out, now, active = _strategy(
-                    mode, e, dead_zone, vent_ref, c1, s1, c2, s2, active, orig_phi[k], orig_vent[k]
+                    now_mode, e, dead_zone, vent_ref, ca, sa, cb, sb, active, orig_phi[k], orig_vent[k]
                 )
+                if level == FALLBACK_VENT_ONLY:
+                    u_phi = 0.0
+                elif level == FALLBACK_INFLATOR_ONLY and mode != MODE_INFLATOR:
+                    u_vent = c2[_UMAX] * vent_ref  # the failed vent commanded wide open: the inflator shapes the bag
             u_phi, u_vent = actuator_step(act, act_state, u_phi, u_vent, orig_phi[k], orig_vent[k], dt)
             log_error[m] = e
             log_output[m] = u_out
@@ -386,7 +408,7 @@ def _run(
             break
         dynamics.advance(tk, x, dt, substeps, u_phi, u_vent, p, pulse_grid, pulse_a, outputs[k], work, y_work)
         if estimating:
-            ekf_predict(tk, xe, cov, dt, substeps, expected_phi, expected_vent, ep, e_grid, e_table, eq)
+            ekf_predict(tk, xe, cov, dt, substeps, expected_phi, u_vent, ep, e_grid, e_table, eq)
         states[k + 1, :] = x
         bad = dynamics.check_state(x, limits)
         if bad >= 0:

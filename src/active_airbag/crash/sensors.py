@@ -120,7 +120,7 @@ class SensorParams:
     seed: int = 1
 
     def __post_init__(self) -> None:
-        extra = []
+        extra: list[tuple[str, object, str]] = []
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
             extra.append(("seed", self.seed, "a non-negative integer"))
         validate(self, "sensors", extra)

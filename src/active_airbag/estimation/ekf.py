@@ -150,7 +150,8 @@ def ekf_update(
 ) -> float:
     """Correct ``x``/``cov`` in place with the measurements ``z`` at ``t``; the estimated head acceleration.
 
-    ``innovation`` gets z - h(x^-) (pressure [Pa], belt force [N], payout [m]).
+    ``innovation`` gets z - h(x^-) (pressure [Pa], belt force [N], payout [m]). NaN (and a NaN
+    innovation) when the filter is lost: its state or covariance is no longer finite.
     """
     n = x.shape[0]
     dx = np.empty(n)
@@ -174,6 +175,9 @@ def ekf_update(
     for j in range(N_MEAS):
         s_mat[j, j] += r_diag[j]
         innovation[j] = z[j] - h0[j]
+    if not (np.all(np.isfinite(s_mat)) and np.all(np.isfinite(innovation))):
+        innovation[:] = np.nan
+        return np.nan  # the filter is lost (its model left the physical range): no estimate from here on
     gain = pht @ np.linalg.inv(s_mat)
     prior = x.copy()
     x += gain @ innovation
@@ -264,6 +268,10 @@ def _estimate(
 
 def car_signals(result: SimulationResult, sensors: SensorParams) -> tuple[FloatArray, FloatArray]:
     """A run's measured pressure, belt force and payout (n, 3), and vehicle acceleration (n,), with their noise."""
+    if result.states is None:
+        from ..errors import ParameterError
+
+        raise ParameterError("the run has no states (an external plant's): the estimator needs the belt payout")
     noise = sensors.noise(result.time_s.size)
     z = np.column_stack(
         [

@@ -30,8 +30,8 @@ __all__ = [
     "schema",
 ]
 
-KEY_COLUMNS = ("occupant", "seat", "impact_speed_kmh", "strategy", "reference", "run_key", "status", "error")
-"""Columns every row has, whatever the axes."""
+KEY_COLUMNS = ("occupant", "seat", "impact_speed_kmh", "fault", "strategy", "reference", "run_key", "status", "error")
+"""Columns every row has, whatever the axes (``fault``: the scenario's fault kind, ``none`` without one)."""
 
 
 def _figure_types() -> dict[str, str]:
@@ -58,9 +58,21 @@ CONTROL_TYPES = {
     "reference_limited_by": "string",
     "control_start_ms": "float",
     "tracking_in_band_percent": "float",
+    "fault_magnitude": "float",
+    "fault_onset_ms": "float",
+    "feedback": "string",
+    "estimate_error_rms_mps2": "float",
+    "estimate_error_peak_mps2": "float",
+    "detected": "bool",
+    "t_detect_ms": "float",
+    "monitor_reason": "string",
+    "fallback": "string",
 }
 """The figures of a controlled run's own (empty for the conventional airbag): the conventional airbag's HIC36
-on the same crash, the reference's perfect-tracking HIC36, its plateau and what limits it, the tracking."""
+on the same crash, the reference's perfect-tracking HIC36, its plateau and what limits it, the tracking; the
+scenario's fault (magnitude SI, onset), what the loop fed back, its estimate's error against the true head
+acceleration, and whether, when and why its monitor tripped and where it fell back
+(:class:`~active_airbag.controllers.closed_loop.SupervisionOutcome`)."""
 
 
 _RATIOS = (
@@ -128,6 +140,8 @@ def run_point(spec: StudySpec, point: RunPoint) -> dict[str, Any]:
     row: dict[str, Any] = {k: None for k in KEY_COLUMNS}
     row.update({k: None for k in FIGURE_COLUMNS})
     row.update({name: values.get(name) for name in spec.axis_names})  # also where no scenario can be made
+    if "fault" in values:
+        row["fault"] = values["fault"].kind
     row["strategy"] = point.strategy
     row["reference"] = point.reference
     text = None if spec.base is not None else _fmu_basis(spec, point)
@@ -139,6 +153,7 @@ def run_point(spec: StudySpec, point: RunPoint) -> dict[str, Any]:
             text = repr(scenario)
             row["occupant"] = scenario.occupant.preset
             row["seat"] = scenario.seat.position
+            row["fault"] = scenario.fault.kind
             speed = getattr(scenario.pulse, "impact_speed_mps", None)
             row["impact_speed_kmh"] = None if speed is None else round(speed * 3.6, 9)
             result = _run_scenario(spec, point, scenario, row)
@@ -156,6 +171,7 @@ def _run_scenario(spec: StudySpec, point: RunPoint, scenario: Any, row: dict[str
     """The crash of one point under its strategy (``row`` gets a controlled run's own figures)."""
     from ..controllers.closed_loop import ClosedLoopResult
     from ..controllers.dual import DualInputLoop, OutputSwitching
+    from ..controllers.monitor import MonitorParams
     from ..reference import CausalReference, OracleReference, ReferenceDesign
 
     model = CrashModel(scenario)
@@ -175,14 +191,23 @@ def _run_scenario(spec: StudySpec, point: RunPoint, scenario: Any, row: dict[str
         reference,
         model.info.vent_reference_m2,
         actuators=scenario.actuators,
+        feedback="estimated" if point.strategy == "output_switching_estimated" else "head",
+        monitor=MonitorParams() if point.strategy == "output_switching_monitored" else None,
     )
-    run = ClosedLoopResult.from_run(model.simulate(controller=loop), reference)
+    run = ClosedLoopResult.from_run(model.simulate(controller=loop), reference, loop)
     row["conventional_hic36"] = summarize(conventional).hic36
     row["reference_hic36"] = reference.hic36
     row["reference_plateau_mps2"] = reference.plateau_mps2
     row["reference_limited_by"] = reference.limited_by
     row["control_start_ms"] = reference.control_start_s * 1e3
     row["tracking_in_band_percent"] = run.tracking_in_band_percent
+    if scenario.fault.kind != "none":
+        row["fault_magnitude"] = scenario.fault.magnitude
+        row["fault_onset_ms"] = scenario.fault.onset_s * 1e3
+    sup = run.supervision.to_json()
+    row.update({k: sup[k] for k in ("feedback", "estimate_error_rms_mps2", "estimate_error_peak_mps2", "detected")})
+    row["t_detect_ms"] = None if sup["t_detect_s"] is None else float(sup["t_detect_s"]) * 1e3  # type: ignore[arg-type]
+    row["monitor_reason"], row["fallback"] = sup["monitor_reason"], sup["fallback"]
     return run.simulation
 
 
@@ -214,7 +239,7 @@ def schema(spec: StudySpec) -> Any:
     types = {"float": pa.float64(), "bool": pa.bool_(), "string": pa.string()}
     cols: list[tuple[str, Any]] = []
     for name in spec.axis_names:
-        if name in ("occupant", "seat", "crash"):
+        if name in ("occupant", "seat", "crash", "fault"):
             cols.append((name, pa.string()))
         elif name == "belted":
             cols.append((name, pa.bool_()))

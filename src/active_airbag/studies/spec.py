@@ -30,9 +30,11 @@ Axis names: ``occupant`` (a preset, :mod:`active_airbag.crash.occupants`),
 ``seat`` (``forward`` / ``mid`` / ``rear``), ``belted`` (true / false),
 ``impact_speed_kmh`` (the pulse's impact speed, km/h at this edge),
 ``crash`` (``full-frontal`` / ``offset``: the barrier pulse's structure
-share, :data:`CRASH_MODES`) and ``group.field`` for any scalar parameter
-of a scenario (SI, as in scenario files). Everything is checked before any
-run starts.
+share, :data:`CRASH_MODES`), ``fault`` (a list of inline tables of
+:class:`~active_airbag.crash.sensors.FaultParams`, e.g.
+``{kind = "sensor_bias", magnitude = 98.1, onset_s = 0.037}``) and
+``group.field`` for any scalar parameter of a scenario (SI, as in scenario
+files). Everything is checked before any run starts.
 
 A study may run an FMU instead of the embedded model (FMI 2.0
 co-simulation, :class:`~active_airbag.fmi.FmuPlant`)::
@@ -66,6 +68,7 @@ from ..crash.occupants import OCCUPANTS, with_occupant
 from ..crash.parameters import SEAT_POSITIONS
 from ..crash.pulse import AnalyticPulse, BarrierPulse
 from ..crash.scenario import SECTIONS, Scenario
+from ..crash.sensors import FaultParams
 from ..errors import InputFileError, ParameterError, ScenarioError
 from ..textfiles import read_toml
 
@@ -87,13 +90,15 @@ __all__ = [
 CRASH_MODES = {"full-frontal": 1.0, "offset": 0.6}
 """The ``crash`` axis: the share of the front structure a barrier pulse engages (docs/model.md)."""
 
-STRATEGIES = ("conventional", "output_switching")
-"""Strategies a study can run: the conventional airbag, and output switching of both inputs (thesis chapter 4)."""
+STRATEGIES = ("conventional", "output_switching", "output_switching_estimated", "output_switching_monitored")
+"""Strategies a study can run: the conventional airbag; output switching of both inputs (thesis chapter 4) on
+the head sensor, on the head's acceleration estimated from the car's signals (:mod:`active_airbag.estimation`),
+and on the head sensor with the monitor and its fallback (:mod:`active_airbag.controllers.monitor`)."""
 
 REFERENCES = ("causal", "oracle")
 """Where a controlled strategy's reference comes from (:mod:`active_airbag.reference.causal`)."""
 
-SPECIAL_AXES = ("occupant", "seat", "belted", "impact_speed_kmh", "crash")
+SPECIAL_AXES = ("occupant", "seat", "belted", "impact_speed_kmh", "crash", "fault")
 _TOP_KEYS = (
     "name",
     "version",
@@ -284,9 +289,26 @@ def _check_value(name: str, value: Any, where: str) -> Any:
         if not isinstance(value, bool):
             raise ScenarioError(f"{where} belted = {value!r}: must be true or false")
         return value
+    if name == "fault":
+        return _fault(value, where)
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise ScenarioError(f"{where} {name} = {value!r}: must be a finite number")
     return float(value) if isinstance(value, float) or name == "impact_speed_kmh" else value
+
+
+def _fault(value: Any, where: str) -> FaultParams:
+    """A ``fault`` axis value: an inline table of :class:`FaultParams` fields."""
+    names = [f.name for f in dataclasses.fields(FaultParams)]
+    if not isinstance(value, dict) or set(value) - set(names) or "kind" not in value:
+        raise ScenarioError(f"{where} fault = {value!r}: must be a table with kind and any of {', '.join(names)}")
+    for key, item in value.items():
+        if key != "kind" and (isinstance(item, bool) or not isinstance(item, (int, float))):
+            raise ScenarioError(f"{where} fault {key} = {item!r}: must be a number")
+    try:
+        fields: dict[str, Any] = {k: float(v) if k in ("magnitude", "onset_s") else v for k, v in value.items()}
+        return FaultParams(**fields)
+    except ParameterError as exc:
+        raise ScenarioError(f"{where} {exc}") from None
 
 
 def _range_values(name: str, table: dict[str, Any]) -> tuple[float, ...]:
@@ -313,7 +335,7 @@ def _axes(base: Scenario | None, table: Any) -> tuple[Axis, ...]:
     out = []
     for name, spec in table.items():
         _check_axis_name(base, name, "[axes]")
-        if isinstance(spec, dict):
+        if isinstance(spec, dict) and name != "fault":
             values = _range_values(name, spec)
         elif isinstance(spec, list):
             values = tuple(_check_value(name, v, f"[axes] {name}:") for v in spec)
@@ -340,7 +362,7 @@ def _samples(base: Scenario | None, table: Any) -> tuple[dict[str, float], ...]:
     lows, highs = [], []
     for name, bounds in ranges.items():
         _check_axis_name(base, name, "[sample.ranges]")
-        if name in ("occupant", "seat", "belted", "crash"):
+        if name in ("occupant", "seat", "belted", "crash", "fault"):
             raise ScenarioError(f"[sample.ranges] {name}: a category cannot be sampled; list it under [axes]")
         if not (isinstance(bounds, list) and len(bounds) == 2):
             raise ScenarioError(f"[sample.ranges] {name} = {bounds!r}: must be [low, high]")
@@ -591,6 +613,8 @@ def apply_point(base: Scenario, values: dict[str, Any]) -> Scenario:
             raise ScenarioError("impact_speed_kmh: a measured pulse has its own speed; use a barrier or analytic base")
         pulse = dataclasses.replace(pulse, impact_speed_mps=float(values["impact_speed_kmh"]) / 3.6)
     changes: dict[str, Any] = {"seat": seat, "pulse": pulse}
+    if "fault" in values:
+        changes["fault"] = values["fault"]
     for group, fields in groups.items():
         current = changes.get(group, getattr(s, group))
         changes[group] = dataclasses.replace(current, **fields)

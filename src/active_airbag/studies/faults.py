@@ -1,0 +1,313 @@
+"""The fault campaign: every fault kind at three magnitudes and two onsets, through the study runner.
+
+Each case is a scenario with one :class:`~active_airbag.crash.sensors.FaultParams`
+and three runs: the conventional airbag (which the faults of the active
+system do not touch), output switching on the head sensor without a monitor
+(``controlled``), and the same loop with the monitor and its fallbacks
+(``fallback``, :mod:`active_airbag.controllers.monitor`). The runs are two
+studies (:mod:`.spec`) with a ``fault`` axis: one on the thesis baseline,
+one on the envelope's corners (the 5th female and the 95th male, seat
+forward and rear, 40 and 64 km/h, on the ``frontal-barrier`` scenario), so
+they run on the same Dask cluster, stream to Parquet and resume like any
+study. Both use the causal reference: a car does not know the crash ahead.
+
+A case passes when, with the monitor, the head does not strike the wheel and
+HIC36 is at most :data:`HIC_TOLERANCE` times the conventional airbag's.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..constants import GRAVITY_MPS2, MS_PER_S
+from ..crash.sensors import FAULT_KINDS, FaultParams
+from ..errors import InputFileError, ParameterError
+from .execute import run_study
+from .rows import run_point
+from .spec import RunPoint, StudySpec, study_from_dict, with_controllers
+from .store import read_results
+
+__all__ = [
+    "CORNERS",
+    "FAULT_MAGNITUDES",
+    "HIC_TOLERANCE",
+    "ONSETS_S",
+    "FaultCampaign",
+    "FaultCase",
+    "campaign_studies",
+    "false_alarms",
+    "run_campaign",
+]
+
+G = GRAVITY_MPS2
+
+FAULT_MAGNITUDES: dict[str, tuple[tuple[float, float, float], str, float]] = {
+    "sensor_bias": ((5 * G, 10 * G, 20 * G), "g", G),
+    "sensor_drift": ((100 * G, 300 * G, 1000 * G), "g/s", G),
+    "sensor_gain": ((-0.5, 0.5, 1.0), "-", 1.0),
+    "sensor_noise": ((2 * G, 5 * G, 10 * G), "g", G),
+    "sensor_dropout": ((0.002, 0.005, 0.020), "ms", 1e-3),
+    "sensor_stuck": ((0.002, 0.005, 0.020), "ms", 1e-3),
+    "sensor_saturation": ((40 * G, 25 * G, 10 * G), "g", G),
+    "vent_slow": ((3.0, 10.0, 30.0), "x slower", 1.0),
+    "vent_stuck_open": ((2.0, 5.0, 10.0), "x original area", 1.0),
+    "vent_stuck_closed": ((0.5, 0.25, 0.0), "x original area", 1.0),
+    "inflator_late": ((0.002, 0.005, 0.010), "ms", 1e-3),
+    "inflator_weak": ((0.25, 0.5, 0.75), "share lost", 1.0),
+}
+"""Each kind's three magnitudes (SI), the unit they are reported in, and its factor to SI."""
+
+ONSETS_S = (0.037, 0.055)
+"""The two onsets [s]: during the inflator's controlled pulse (35-40 ms on the baseline) and while venting."""
+
+CORNERS = tuple(
+    (occupant, seat, speed)
+    for occupant in ("hiii-5f", "hiii-95m")
+    for seat in ("forward", "rear")
+    for speed in (40, 64)
+)
+"""The envelope's corners: (occupant, seat, impact speed [km/h])."""
+
+HIC_TOLERANCE = 1.05
+"""A case passes at HIC36 <= this x the conventional airbag's (and no strike)."""
+
+_STRATEGIES = ["conventional", "output_switching", "output_switching_monitored"]
+_BASELINE, _CORNER_BASE = "thesis-baseline", "frontal-barrier"
+
+
+def _fault_table(kind: str, magnitude: float, onset_s: float) -> dict[str, Any]:
+    return {"kind": kind, "magnitude": magnitude, "onset_s": onset_s}
+
+
+def campaign_studies(
+    kinds: Sequence[str] | None = None, onsets_s: Sequence[float] = ONSETS_S, *, corners: bool = True
+) -> dict[str, StudySpec]:
+    """The campaign's studies by folder name (``baseline``, and ``corners`` unless ``corners`` is False)."""
+    chosen = list(FAULT_MAGNITUDES) if not kinds else list(kinds)
+    for kind in chosen:
+        if kind not in FAULT_MAGNITUDES:
+            raise ParameterError(f"--kind {kind!r}: must be one of {', '.join(FAULT_MAGNITUDES)}")
+    if not onsets_s:
+        raise ParameterError("--onset-ms: at least one onset")
+    faults = [_fault_table(k, m, t) for k in chosen for m in FAULT_MAGNITUDES[k][0] for t in onsets_s]
+    common = {"strategies": _STRATEGIES, "reference": "causal"}
+    studies = {
+        "baseline": {"name": "faults-baseline", "base": _BASELINE, **common, "axes": {"fault": faults}},
+    }
+    if corners:
+        studies["corners"] = {
+            "name": "faults-corners",
+            "base": _CORNER_BASE,
+            **common,
+            "axes": {
+                "occupant": sorted({c[0] for c in CORNERS}),
+                "seat": sorted({c[1] for c in CORNERS}),
+                "impact_speed_kmh": sorted({c[2] for c in CORNERS}),
+                "fault": faults,
+            },
+        }
+    return {name: study_from_dict(data, folder=Path.cwd(), default_name=name) for name, data in studies.items()}
+
+
+@dataclass(frozen=True)
+class FaultCase:
+    """One fault on one scenario: the three runs' figures and what the monitor did.
+
+    Attributes
+    ----------
+    scenario : str
+        ``baseline`` or ``<occupant> <seat> <speed> km/h``.
+    fault : str
+    magnitude : float
+        SI (see :data:`FAULT_MAGNITUDES` for the reported unit).
+    onset_s : float
+    detected : bool
+    t_detect_s : float
+        NaN when not detected.
+    reason, fallback : str
+        The first check that tripped and where the loop ended.
+    hic36_conventional, hic36_controlled, hic36_fallback : float
+    wheel_contact_controlled, wheel_contact_fallback : bool
+    min_distance_fallback_m : float
+        Closest face-wheel distance with the monitor [m].
+    """
+
+    scenario: str
+    fault: str
+    magnitude: float
+    onset_s: float
+    detected: bool
+    t_detect_s: float
+    reason: str
+    fallback: str
+    hic36_conventional: float
+    hic36_controlled: float
+    hic36_fallback: float
+    wheel_contact_controlled: bool
+    wheel_contact_fallback: bool
+    min_distance_fallback_m: float
+
+    @property
+    def passes(self) -> bool:
+        """No strike and HIC36 within the tolerance of the conventional airbag's, with the monitor."""
+        return not self.wheel_contact_fallback and self.hic36_fallback <= HIC_TOLERANCE * self.hic36_conventional
+
+    def to_json(self) -> dict[str, Any]:
+        """The case as the ``airbag faults --json`` object (times in ms, the magnitude in its unit too)."""
+        _, unit, factor = FAULT_MAGNITUDES[self.fault]
+        return {
+            "scenario": self.scenario,
+            "fault": self.fault,
+            "magnitude": self.magnitude,
+            "magnitude_in_unit": round(self.magnitude / factor, 9),
+            "unit": unit,
+            "onset_ms": round(self.onset_s * MS_PER_S, 6),
+            "detected": self.detected,
+            "t_detect_ms": None if math.isnan(self.t_detect_s) else round(self.t_detect_s * MS_PER_S, 6),
+            "monitor_reason": self.reason or None,
+            "fallback": self.fallback or None,
+            "hic36_conventional": self.hic36_conventional,
+            "hic36_controlled": self.hic36_controlled,
+            "hic36_fallback": self.hic36_fallback,
+            "wheel_contact_controlled": self.wheel_contact_controlled,
+            "wheel_contact_fallback": self.wheel_contact_fallback,
+            "min_head_wheel_distance_fallback_m": self.min_distance_fallback_m,
+            "passes": self.passes,
+        }
+
+
+@dataclass(frozen=True)
+class FaultCampaign:
+    """Every case of a campaign, and its counts."""
+
+    cases: tuple[FaultCase, ...]
+    false_alarms: tuple[str, ...]
+
+    @property
+    def kinds(self) -> tuple[str, ...]:
+        """The fault kinds covered."""
+        return tuple(dict.fromkeys(c.fault for c in self.cases))
+
+    def to_json(self) -> dict[str, Any]:
+        """``{"summary": ..., "cases": [...]}``."""
+        failing = [c for c in self.cases if not c.passes]
+        worst = max(self.cases, key=lambda c: c.hic36_fallback / c.hic36_conventional, default=None)
+        return {
+            "summary": {
+                "kinds": len(self.kinds),
+                "cases": len(self.cases),
+                "detected": sum(c.detected for c in self.cases),
+                "passing": len(self.cases) - len(failing),
+                "strikes_controlled": sum(c.wheel_contact_controlled for c in self.cases),
+                "strikes_fallback": sum(c.wheel_contact_fallback for c in self.cases),
+                "worst_ratio_fallback": None if worst is None else worst.hic36_fallback / worst.hic36_conventional,
+                "failing": [f"{c.scenario}: {c.fault} {c.magnitude:g} at {c.onset_s * 1e3:g} ms" for c in failing],
+                "false_alarms": list(self.false_alarms),
+                "hic_tolerance": HIC_TOLERANCE,
+            },
+            "cases": [c.to_json() for c in self.cases],
+        }
+
+
+def _label(row: dict[str, Any], corners: bool) -> str:
+    if not corners:
+        return "baseline"
+    return f"{row['occupant']} {row['seat']} {row['impact_speed_kmh']:g} km/h"
+
+
+def _cases(rows: list[dict[str, Any]], corners: bool) -> list[FaultCase]:
+    bad = [r for r in rows if r["status"] != "ok"]
+    if bad:
+        raise ParameterError(f"fault campaign: {len(bad)} run(s) failed, the first: {bad[0]['error']}")
+    groups: dict[tuple[Any, ...], dict[str, dict[str, Any]]] = {}
+    for r in rows:
+        key = (_label(r, corners), r["fault"], r["fault_magnitude"], r["fault_onset_ms"])
+        groups.setdefault(key, {})[r["strategy"]] = r
+    out = []
+    for (label, kind, magnitude, onset_ms), runs in groups.items():
+        if "output_switching" not in runs or "output_switching_monitored" not in runs:
+            continue
+        ctrl, mon = runs["output_switching"], runs["output_switching_monitored"]
+        out.append(
+            FaultCase(
+                scenario=label,
+                fault=kind,
+                magnitude=float(magnitude),
+                onset_s=float(onset_ms) / MS_PER_S,
+                detected=bool(mon["detected"]),
+                t_detect_s=math.nan if mon["t_detect_ms"] is None else float(mon["t_detect_ms"]) / MS_PER_S,
+                reason=mon["monitor_reason"] or "",
+                fallback=mon["fallback"] or "",
+                hic36_conventional=float(ctrl["conventional_hic36"]),
+                hic36_controlled=float(ctrl["hic36"]),
+                hic36_fallback=float(mon["hic36"]),
+                wheel_contact_controlled=bool(ctrl["wheel_contact"]),
+                wheel_contact_fallback=bool(mon["wheel_contact"]),
+                min_distance_fallback_m=float(mon["min_head_wheel_distance_m"]),
+            )
+        )
+    order = {k: i for i, k in enumerate(FAULT_KINDS)}
+    return sorted(out, key=lambda c: (c.scenario != "baseline", c.scenario, order[c.fault], c.magnitude, c.onset_s))
+
+
+def false_alarms(studies: dict[str, StudySpec]) -> tuple[str, ...]:
+    """Where the fault-free monitored loop of a campaign's scenario trips (a false alarm); run in this process."""
+    alarms = []
+    for name, spec in studies.items():
+        spec = with_controllers(spec)
+        axes = [a for a in spec.axes if a.name != "fault"]
+        for combo in itertools.product(*(a.values for a in axes)):
+            values = (*zip([a.name for a in axes], combo, strict=True), ("fault", FaultParams()))
+            point = RunPoint(index=0, values=values, strategy="output_switching_monitored", reference="causal")
+            row = run_point(spec, point)
+            if row["status"] == "ok" and row["detected"]:
+                where = "baseline" if name == "baseline" else _label(row, True)
+                alarms.append(f"{where}: {row['monitor_reason']} at {row['t_detect_ms']:.1f} ms")
+    return tuple(alarms)
+
+
+def run_campaign(
+    folder: str | Path,
+    *,
+    kinds: Sequence[str] | None = None,
+    onsets_s: Sequence[float] = ONSETS_S,
+    corners: bool = True,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    resume: bool = False,
+    progress: Callable[[str], Callable[..., None] | None] | None = None,
+) -> FaultCampaign:
+    """Run the campaign into ``folder`` (``baseline/``, ``corners/``: study folders); its cases.
+
+    ``progress(name)`` gives each study's progress callback. The fault-free
+    monitored loop of every scenario also runs, to count false alarms.
+    """
+    root = Path(folder)
+    if root.is_symlink():
+        raise InputFileError(f"--out {str(folder)!r} is a symbolic link; nothing is written through links")
+    if root.exists() and not root.is_dir():
+        raise InputFileError(f"--out {str(folder)!r} is a file, not a folder")
+    if root.is_dir():
+        foreign = sorted(p.name for p in root.iterdir() if p.name not in ("baseline", "corners", "faults.json"))
+        if foreign:
+            raise InputFileError(f"--out {str(folder)!r} holds files that are not a fault campaign's ({foreign[0]})")
+    studies = campaign_studies(kinds, onsets_s, corners=corners)
+    cases: list[FaultCase] = []
+    for name, spec in studies.items():
+        outcome = run_study(
+            spec,
+            str(root / name),
+            workers=workers,
+            scheduler=scheduler,
+            resume=resume,
+            progress=progress(name) if progress else None,
+        )
+        if outcome.interrupted:
+            raise KeyboardInterrupt
+        cases += _cases(read_results(root / name).to_pylist(), name == "corners")
+    return FaultCampaign(cases=tuple(cases), false_alarms=false_alarms(studies))
