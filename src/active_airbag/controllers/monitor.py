@@ -70,8 +70,8 @@ from .._validation import bounded, validate
 from ..constants import GRAVITY_MPS2 as G
 
 __all__ = [
-    "FALLBACKS",
     "ESTIMATOR_LOST",
+    "FALLBACKS",
     "FALLBACK_CONVENTIONAL",
     "FALLBACK_ESTIMATED",
     "FALLBACK_INFLATOR_ONLY",
