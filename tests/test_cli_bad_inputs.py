@@ -265,6 +265,34 @@ CASES: dict[str, Case] = {
     "compare-not-a-test": Case(("compare", "."), "neither an ISO-MME test"),
     "actuators-unknown-scenario": Case(("actuators", "--scenario", "no-such-scenario"), "no-such-scenario"),
     "actuators-dead-zone": Case(("actuators", "--dead-zone-g", "50"), "--dead-zone-g"),
+    "actuators-negative-bandwidth": Case(
+        ("simulate", "--scenario", "s.toml"),
+        "vent_bandwidth_hz = -5.0",
+        setup=lambda f: _scenario(f, "[actuators]\nideal = false\nvent_bandwidth_hz = -5.0\n"),
+    ),
+    "actuators-negative-budget": Case(
+        ("simulate", "--scenario", "s.toml"),
+        "inflator_budget_kg = -0.01",
+        setup=lambda f: _scenario(f, "[actuators]\ninflator_budget_kg = -0.01\n"),
+    ),
+    "fault-onset-after-the-crash": Case(
+        ("simulate", "--scenario", "s.toml"),
+        "fault.onset_s = 0.5: must be inside the crash",
+        setup=lambda f: _scenario(f, '[fault]\nkind = "sensor_bias"\nmagnitude = 10.0\nonset_s = 0.5\n'),
+    ),
+    "fault-unknown-kind": Case(
+        ("simulate", "--scenario", "s.toml"),
+        "kind = 'sensor_tilt'",
+        setup=lambda f: _scenario(f, '[fault]\nkind = "sensor_tilt"\n'),
+    ),
+    "faults-unknown-kind": Case(("faults", "--kind", "sensor_tilt", "--workers", "0"), "--kind 'sensor_tilt'"),
+    "faults-onset-outside": Case(("faults", "--onset-ms", "400"), "--onset-ms"),
+    "faults-out-is-a-file": Case(
+        ("faults", "--out", "f.txt", "--kind", "sensor_bias", "--workers", "0"),
+        "is a file",
+        setup=lambda f: (f / "f.txt").write_text("the user's own"),
+        untouched=("f.txt",),
+    ),
     # after an interrupt
     "rerun-after-interrupt": Case(
         ("reproduce", "--out", "report", "--no-figures"),

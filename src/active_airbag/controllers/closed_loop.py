@@ -86,6 +86,12 @@ class Supervision:
     fallback: str = field(default="", init=False)
     estimate_mps2: FloatArray | None = field(default=None, init=False)
 
+    def __post_init__(self) -> None:
+        from .compiled import FEEDBACKS
+
+        if self.feedback not in FEEDBACKS:
+            raise ParameterError(f"feedback = {self.feedback!r}: must be one of {', '.join(FEEDBACKS)}")
+
     def supervision(self) -> dict[str, object]:
         """The keywords of :class:`~active_airbag.controllers.compiled.LoopProgram` this part sets."""
         return {"feedback": self.feedback, "monitor": self.monitor, "estimator": self.estimator}

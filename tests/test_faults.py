@@ -1,0 +1,220 @@
+"""Faults of the head sensor, the vent and the inflator, the monitor that finds them and the fallbacks it takes."""
+
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+
+from active_airbag.cli import main
+from active_airbag.controllers import LoopShapingController
+from active_airbag.controllers.dual import DualInputLoop, OutputSwitching
+from active_airbag.controllers.monitor import (
+    FALLBACK_CONVENTIONAL,
+    FALLBACK_ESTIMATED,
+    FALLBACK_INFLATOR_ONLY,
+    FALLBACK_NONE,
+    FALLBACK_VENT_ONLY,
+    MonitorParams,
+    fallback_level,
+    monitor_state,
+    monitor_step,
+)
+from active_airbag.crash import CrashModel
+from active_airbag.crash.sensors import (
+    FAULT_KINDS,
+    FAULT_STATE_SIZE,
+    FaultParams,
+    actuator_fault,
+    fault_vector,
+    sensor_fault,
+)
+from active_airbag.errors import ParameterError
+from active_airbag.evaluation import summarize
+from active_airbag.reference import design_reference
+from active_airbag.scenarios import get_scenario
+
+G = 9.81
+DT = 1e-4
+A0 = 1.73e-3
+
+
+def _vector(kind, magnitude, onset=0.01):
+    fault = FaultParams(kind=kind, magnitude=magnitude, onset_s=onset)
+    return fault_vector(fault, vent_area_m2=A0, bandwidth_hz=100.0, rate_m2_per_s=1.7, dt_s=DT), fault
+
+
+def _read(kind, magnitude, signal, t, noise=None):
+    f, _ = _vector(kind, magnitude)
+    s = np.zeros(FAULT_STATE_SIZE)
+    noise = np.zeros_like(t) if noise is None else noise
+    return np.array([sensor_fault(f, s, tk, v, nk) for tk, v, nk in zip(t, signal, noise, strict=True)])
+
+
+def test_each_sensor_fault_is_its_closed_form_from_the_onset():
+    t = np.arange(0, 0.03, DT)
+    a = -300.0 * np.sin(60.0 * t)  # a smooth head signal [m/s^2]
+    after = t >= 0.01
+    for kind, m, want in [
+        ("sensor_bias", 50.0, a + 50.0),
+        ("sensor_drift", 2000.0, a + 2000.0 * (t - 0.01)),
+        ("sensor_gain", -0.5, 0.5 * a),
+        ("sensor_saturation", 100.0, np.clip(a, -100.0, 100.0)),
+    ]:
+        got = _read(kind, m, a, t)
+        np.testing.assert_array_equal(got[~after], a[~after])
+        np.testing.assert_allclose(got[after], want[after], rtol=1e-12, atol=1e-9)
+    dropout = _read("sensor_dropout", 0.005, a, t)
+    inside = after & (t < 0.015)
+    assert np.all(dropout[inside] == 0.0) and np.array_equal(dropout[~inside], a[~inside])
+    stuck = _read("sensor_stuck", 0.005, a, t)
+    first = int(np.argmax(after))
+    assert np.all(stuck[inside] == a[first]) and np.array_equal(stuck[t >= 0.015], a[t >= 0.015])
+    noise = np.random.default_rng(0).standard_normal(t.size)
+    noisy = _read("sensor_noise", 10.0, a, t, noise)
+    np.testing.assert_allclose(noisy[after], a[after] + noise[after])
+
+
+def _deliver(kind, magnitude, phi, vent, onset=0.01):
+    f, _ = _vector(kind, magnitude, onset)
+    s = np.zeros(FAULT_STATE_SIZE)
+    t = np.arange(phi.size) * DT
+    out = [actuator_fault(f, s, tk, p, v) for tk, p, v in zip(t, phi, vent, strict=True)]
+    return t, np.array([o[0] for o in out]), np.array([o[1] for o in out])
+
+
+def test_each_actuator_fault_is_its_closed_form():
+    n = 400
+    phi, vent = np.full(n, 2.0), np.full(n, 0.01)
+    t, p, v = _deliver("vent_stuck_open", 5.0, phi, vent)
+    assert np.all(v[t >= 0.01] == 5.0 * A0) and np.all(v[t < 0.01] == 0.01) and np.array_equal(p, phi)
+    t, p, v = _deliver("vent_stuck_closed", 0.0, phi, vent)
+    assert np.all(v[t >= 0.01] == 0.0)
+    t, p, v = _deliver("inflator_weak", 0.75, phi, vent)
+    np.testing.assert_allclose(p[t >= 0.01], 0.5)
+    t, p, v = _deliver("inflator_late", 0.002, phi, vent)  # 20 periods late: nothing for 2 ms, then the flow
+    start = int(np.argmax(t >= 0.01))
+    assert np.all(p[start : start + 20] == 0.0) and np.all(p[start + 20 :] == 2.0)
+    steps = np.zeros(n)
+    steps[200:] = 0.01  # the vent commanded open at 20 ms; a valve 10 times slower: 10 Hz and 0.17 m^2/s
+    t, _, v = _deliver("vent_slow", 10.0, phi, steps)
+    alpha = 1.0 - math.exp(-2.0 * math.pi * 10.0 * DT)
+    first = min(alpha * 0.01, 0.17 * DT)
+    assert v[200] == pytest.approx(first, rel=1e-12)
+    assert v[-1] < 0.01 * (1 - (1 - alpha) ** 200) + 1e-15  # no faster than the slowed lag
+
+
+def test_faults_are_checked_in_one_line():
+    with pytest.raises(ParameterError, match="kind = 'sensor_tilt'"):
+        FaultParams(kind="sensor_tilt")
+    with pytest.raises(ParameterError, match=r"magnitude = 1.5: .*\[0, 1\] for vent_stuck_closed"):
+        FaultParams(kind="vent_stuck_closed", magnitude=1.5)
+    base = get_scenario("thesis-baseline")
+    with pytest.raises(ParameterError, match=r"fault.onset_s = 0.5: must be inside the crash"):
+        dataclasses.replace(base, fault=FaultParams(kind="sensor_bias", magnitude=10.0, onset_s=0.5))
+    assert len(FAULT_KINDS) - 1 >= 10
+
+
+def _monitor(readings, estimates, vents=None, expected=None, pressure=None, sensor=True, **kw):
+    m, s = MonitorParams(**kw).vector(DT), monitor_state()
+    n = len(readings)
+    vents = np.zeros(n) if vents is None else vents
+    expected = vents if expected is None else expected
+    pressure = np.zeros(n) if pressure is None else pressure
+    codes = [
+        monitor_step(m, s, r, e, v, x, pg, sensor)
+        for r, e, v, x, pg in zip(readings, estimates, vents, expected, pressure, strict=True)
+    ]
+    return np.array(codes)
+
+
+def test_the_monitor_tells_a_sensor_jump_from_a_head_that_jumps():
+    head = np.concatenate([np.full(10, -100.0), np.full(10, -600.0)])  # a 51 g step within one period
+    assert not _monitor(head, head).any()  # the estimate jumps with the head: no fault
+    assert _monitor(head, np.full(20, -100.0))[10] == 2  # the sensor alone jumps
+    dropout = np.concatenate([np.full(10, -300.0), np.zeros(10)])
+    assert _monitor(dropout, np.full(20, -300.0))[10] == 2
+
+
+def test_stuck_needs_a_moving_estimate_and_residuals_must_persist():
+    frozen = np.full(30, -200.0)
+    moving = -200.0 - 50.0 * np.arange(30)  # 5 g per ms
+    codes = _monitor(frozen, moving, max_jerk_mps3=1e12)
+    assert codes[9] == 0 and codes[10] == 3  # ten exactly repeated readings (1 ms) while the estimate moved
+    assert not _monitor(frozen, frozen).any()  # nothing moves: nothing to say
+    off = np.full(30, -200.0) + np.where(np.arange(30) >= 5, 150.0, 0.0)  # 15 g off from the 6th reading
+    codes = _monitor(off, np.full(30, -200.0), max_jerk_mps3=1e12)
+    assert codes[23] == 0 and codes[24] == 4  # 20 periods (2 ms) beyond 8 g + 25 %
+    blocked = _monitor(off, np.full(30, -200.0), pressure=np.full(30, 2e4), max_jerk_mps3=1e12)
+    assert 4 not in blocked  # the estimator disagrees with the pressure: it cannot blame the sensor
+    assert blocked[19] == 6
+
+
+def test_vent_mismatch_trips_after_persisting():
+    vents, expected = np.full(30, 0.004), np.full(30, 0.01)
+    codes = _monitor(np.zeros(30), np.zeros(30), vents=vents, expected=expected, sensor=False)
+    assert codes[18] == 0 and codes[19] == 5
+
+
+def test_fallbacks_step_down_and_never_back():
+    assert fallback_level(FALLBACK_NONE, 4) == FALLBACK_ESTIMATED
+    assert fallback_level(FALLBACK_NONE, 5) == FALLBACK_INFLATOR_ONLY
+    assert fallback_level(FALLBACK_ESTIMATED, 6) == FALLBACK_VENT_ONLY
+    assert fallback_level(FALLBACK_VENT_ONLY, 6) == FALLBACK_VENT_ONLY
+    assert fallback_level(FALLBACK_VENT_ONLY, 5) == FALLBACK_CONVENTIONAL
+    assert fallback_level(FALLBACK_INFLATOR_ONLY, 2) == FALLBACK_INFLATOR_ONLY
+
+
+INFLATOR = LoopShapingController(gain=-0.0326, integrator_hz=100.0, lowpass_hz=1000.0)
+VENT = LoopShapingController(gain=0.211, integrator_hz=60.0, lowpass_hz=1000.0)
+
+
+@pytest.mark.parametrize(
+    ("kind", "magnitude", "fallback"),
+    [("sensor_dropout", 0.02, "estimated"), ("vent_stuck_open", 10.0, "inflator-only"), ("inflator_late", 0.01, "vent-only")],
+)
+def test_the_monitor_catches_the_fault_and_its_fallback_saves_the_crash(kind, magnitude, fallback):
+    base = get_scenario("thesis-baseline")
+    conventional = CrashModel(base).simulate()
+    reference = design_reference(conventional)
+    model = CrashModel(dataclasses.replace(base, fault=FaultParams(kind=kind, magnitude=magnitude, onset_s=0.037)))
+
+    def run(monitor):
+        loop = DualInputLoop(INFLATOR, VENT, OutputSwitching(2 * G), reference, A0, monitor=monitor)
+        return loop, summarize(model.simulate(controller=loop))
+
+    _, unwatched = run(None)
+    loop, watched = run(MonitorParams())
+    assert loop.fallback == fallback and 0.037 <= loop.detect_s < 0.045
+    assert not watched.wheel_contact and watched.hic36 <= 1.05 * summarize(conventional).hic36
+    assert watched.hic36 <= unwatched.hic36 + 5.0
+
+
+def test_airbag_faults_runs_a_campaign_through_the_study_runner(tmp_path, capsys):
+    out = tmp_path / "campaign"
+    argv = ["faults", "--kind", "sensor_bias", "--kind", "inflator_weak", "--onset-ms", "37", "--baseline-only"]
+    assert main([*argv, "--workers", "0", "--out", str(out), "--json"]) == 0
+    cases = json.loads(capsys.readouterr().out)
+    assert len(cases) == 6
+    for key in (
+        "fault",
+        "magnitude",
+        "onset_ms",
+        "detected",
+        "t_detect_ms",
+        "hic36_conventional",
+        "hic36_controlled",
+        "hic36_fallback",
+        "wheel_contact_controlled",
+        "wheel_contact_fallback",
+    ):
+        assert all(key in c for c in cases)
+    bias = [c for c in cases if c["fault"] == "sensor_bias"]
+    assert [c["magnitude_in_unit"] for c in bias] == [5.0, 10.0, 20.0] and {c["onset_ms"] for c in cases} == {37.0}
+    assert bias[-1]["detected"] and bias[-1]["hic36_fallback"] < bias[-1]["hic36_controlled"]
+    saved = json.loads((out / "faults.json").read_text())
+    assert saved["summary"]["cases"] == 6 and saved["summary"]["false_alarms"] == []
+    assert (out / "baseline" / "results.parquet").is_dir()
+    assert main([*argv, "--workers", "0", "--out", str(out), "--resume", "--json"]) == 0  # nothing new to run
+    assert json.loads(capsys.readouterr().out) == cases
