@@ -41,7 +41,9 @@ def test_the_estimate_follows_the_head_through_the_sensors_noise(nominal):
 def test_the_filter_corrects_a_model_of_the_wrong_occupant(nominal):
     """Plant: 10 % more torso mass than the car's nominal occupant; the filter beats the nominal model run open loop."""
     o = nominal.scenario.occupant
-    heavier = dataclasses.replace(nominal.scenario, occupant=dataclasses.replace(o, torso_mass_kg=1.1 * o.torso_mass_kg))
+    heavier = dataclasses.replace(
+        nominal.scenario, occupant=dataclasses.replace(o, torso_mass_kg=1.1 * o.torso_mass_kg)
+    )
     truth = CrashModel(heavier).simulate()
     open_loop = nominal.simulate().head_accel_mps2  # what the nominal model alone predicts
     filtered = _window_error(estimate_run(nominal, truth), truth)
@@ -54,7 +56,9 @@ def test_the_filter_corrects_a_model_of_the_wrong_occupant(nominal):
 def test_noisier_sensors_give_a_worse_estimate(nominal):
     run = nominal.simulate()
     quiet = _window_error(estimate_run(nominal, run, SensorParams(pressure_noise_pa=50.0, belt_force_noise_n=5.0)), run)
-    noisy = _window_error(estimate_run(nominal, run, SensorParams(pressure_noise_pa=5000.0, belt_force_noise_n=500.0)), run)
+    noisy = _window_error(
+        estimate_run(nominal, run, SensorParams(pressure_noise_pa=5000.0, belt_force_noise_n=500.0)), run
+    )
     assert quiet < noisy
 
 
@@ -80,6 +84,8 @@ def test_output_switching_on_the_estimate_keeps_the_head_sensors_benefit(nominal
 def test_estimated_feedback_needs_the_compiled_loop(nominal):
     reference = design_reference(nominal.simulate())
     with pytest.raises(ParameterError, match="feedback = 'estimated'.*embedded crash model"):
-        simulate_stepwise(nominal, nominal.original_inputs(), controller=_loop(nominal, reference, feedback="estimated"))
+        simulate_stepwise(
+            nominal, nominal.original_inputs(), controller=_loop(nominal, reference, feedback="estimated")
+        )
     with pytest.raises(ParameterError, match="feedback = 'camera'"):
         _loop(nominal, reference, feedback="camera")

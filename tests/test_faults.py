@@ -172,7 +172,11 @@ VENT = LoopShapingController(gain=0.211, integrator_hz=60.0, lowpass_hz=1000.0)
 
 @pytest.mark.parametrize(
     ("kind", "magnitude", "fallback"),
-    [("sensor_dropout", 0.02, "estimated"), ("vent_stuck_open", 10.0, "inflator-only"), ("inflator_late", 0.01, "vent-only")],
+    [
+        ("sensor_dropout", 0.02, "estimated"),
+        ("vent_stuck_open", 10.0, "inflator-only"),
+        ("inflator_late", 0.01, "vent-only"),
+    ],
 )
 def test_the_monitor_catches_the_fault_and_its_fallback_saves_the_crash(kind, magnitude, fallback):
     base = get_scenario("thesis-baseline")
