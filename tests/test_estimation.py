@@ -1,4 +1,4 @@
-"""The head's deceleration estimated from the car's signals (an EKF on the crash model), and the loop that feeds it back."""
+"""The head's deceleration estimated from the car's signals (an EKF on the crash model), and the loop fed it."""
 
 import dataclasses
 
@@ -83,7 +83,7 @@ def test_output_switching_on_the_estimate_keeps_the_head_sensors_benefit(nominal
 
 def test_estimated_feedback_needs_the_compiled_loop(nominal):
     reference = design_reference(nominal.simulate())
-    with pytest.raises(ParameterError, match="feedback = 'estimated'.*embedded crash model"):
+    with pytest.raises(ParameterError, match=r"feedback = 'estimated'.*embedded crash model"):
         simulate_stepwise(
             nominal, nominal.original_inputs(), controller=_loop(nominal, reference, feedback="estimated")
         )
