@@ -109,3 +109,22 @@ def test_the_actuator_requirements_study():
     assert by[("vent_rate_m2_per_s", 0.05)]["benefit"] < 0.0 < by[("vent_rate_m2_per_s", 1.7)]["benefit"]
     assert study.least_bandwidth_hz == 5.0  # 2 Hz keeps less than half of the benefit
     assert by[("vent_bandwidth_hz", 2.0)]["benefit"] < 0.5 <= by[("vent_bandwidth_hz", 5.0)]["benefit"]
+
+
+def test_a_staged_inflator_fires_whole_charges_and_never_takes_gas_back():
+    params = ActuatorParams(ideal=False, inflator_budget_kg=0.02, inflator_stages=2, inflator_stage_burn_s=0.002)
+    per_stage = 0.02 / (2 * 0.002)  # 5 kg/s for 20 periods
+    commands = [6.0] * 5 + [0.0] * 30 + [6.0] * 40 + [20.0] * 40
+    phi, _ = _run(params, commands, [0.0] * len(commands))
+    np.testing.assert_allclose(phi[:20], per_stage)  # the first charge: commanded 6 > 0.5 x 5, burns 2 ms
+    assert np.all(phi[20:35] == 0.0)  # spent; nothing while not commanded
+    np.testing.assert_allclose(phi[35:55], per_stage)  # the second and last charge
+    assert np.all(phi[55:] == 0.0)  # no charge left, whatever is commanded
+    assert np.sum(phi) * DT == pytest.approx(0.02, rel=1e-12)  # exactly the budget
+    both, _ = _run(params, [20.0] * 30, [0.0] * 30)
+    assert both[0] == per_stage and both[1] == 2 * per_stage  # one more charge per period while the command asks
+
+
+def test_stages_are_whole_numbers_in_range():
+    with pytest.raises(ParameterError, match="inflator_stages"):
+        ActuatorParams(inflator_stages=9)

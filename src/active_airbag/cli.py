@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import json
 import math
 import os
@@ -544,7 +545,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_actuators(args: argparse.Namespace) -> int:
-    from .controllers.requirements import actuator_requirements
+    from .controllers.requirements import actuator_aware_hic36, actuator_requirements
     from .reference import design_reference
 
     scenario = resolve_scenario(args.scenario)
@@ -559,7 +560,13 @@ def _cmd_actuators(args: argparse.Namespace) -> int:
         reference,
         dead_zone_mps2=args.dead_zone_g * GRAVITY_MPS2,
     )
-    report = {"scenario": scenario.name, **study.to_json()}
+    aware, (c_infl, c_vent) = actuator_aware_hic36(model, reference, dead_zone_mps2=args.dead_zone_g * GRAVITY_MPS2)
+    report = {
+        "scenario": scenario.name,
+        **study.to_json(),
+        "actuator_aware_hic36": aware,
+        "actuator_aware_controllers": {"inflator": dataclasses.asdict(c_infl), "vent": dataclasses.asdict(c_vent)},
+    }
     if args.json:
         print(json.dumps(report, indent=2))
         return 0
@@ -575,6 +582,10 @@ def _cmd_actuators(args: argparse.Namespace) -> int:
             f"{p.varied:<20} {p.value:9.4g} {p.hic36:7.1f} {100 * p.benefit:7.0f}% {gap:12.1f}"
             + ("  wheel contact" if p.wheel_contact else "")
         )
+    print(
+        f"controllers designed on models identified through the actuators (k = {c_infl.gain:.3g} / {c_vent.gain:.3g}): "
+        f"HIC36 {aware:.0f}"
+    )
     bw, rate = study.least_bandwidth_hz, study.least_rate_m2_per_s
     print(
         "half of the ideal actuators' HIC36 reduction is kept down to a vent bandwidth of "

@@ -42,7 +42,7 @@ from .controllers.dual import (
     sweep_dead_zone,
 )
 from .controllers.monitor import MonitorParams
-from .crash.actuators import ActuatorParams
+from .crash.actuators import plant_actuators
 from .evaluation import CrashSummary, summarize
 from .plant import Plant, SimulationResult
 from .reference import ReferenceProfile, design_reference
@@ -95,12 +95,6 @@ def design_inputs(
         )
         for name in names
     }
-
-
-def plant_actuators(plant: Plant) -> ActuatorParams | None:
-    """The actuators of the embedded model's scenario (``[actuators]``); None (ideal) for other plants."""
-    scenario = getattr(plant, "scenario", None)
-    return getattr(scenario, "actuators", None)
 
 
 def input_loop(

@@ -5,12 +5,18 @@ relatively large amplitude". :func:`actuator_requirements` makes that
 quantitative on one crash: from the scenario's finite actuators, or the
 default ones (:class:`~active_airbag.crash.actuators.ActuatorParams` with ``ideal=False``),
 it varies one property at a time (the vent's bandwidth, its rate limit, the
-inflator's gas budget), runs output switching with the same controllers and
+inflator's gas budget, a staged inflator's number of charges), runs output switching with the same controllers and
 reference each time (compiled loop), and reports HIC36, the closest approach
 and the *benefit*: the share of the ideal actuators' HIC36 reduction that is
 kept, (HIC_conventional - HIC) / (HIC_conventional - HIC_ideal). The
 bandwidth (and rate) below which the benefit is lost is the lowest value tried
 that keeps at least half of it.
+
+The study's controllers are designed as the thesis does, on models identified
+with ideal actuators. :func:`actuator_aware_hic36` designs them instead on the
+models identified through the finite actuators (what the controller really
+drives, :func:`~active_airbag.crash.actuators.actuated_step`): the tuner must
+then give up bandwidth for stability, and the loop loses part of its benefit.
 """
 
 from __future__ import annotations
@@ -27,11 +33,13 @@ from ..reference import ReferenceProfile
 from .dual import DualInputLoop, OutputSwitching
 from .loopshaping import LoopShapingController
 
-__all__ = ["ActuatorPoint", "ActuatorRequirements", "actuator_requirements"]
+__all__ = ["ActuatorPoint", "ActuatorRequirements", "actuator_aware_hic36", "actuator_requirements"]
 
 BANDWIDTHS_HZ = (1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0)
 RATES_M2_PER_S = (0.05, 0.1, 0.2, 0.5, 1.0, 1.7, 5.0)
 BUDGETS_KG = (0.0, 0.005, 0.01, 0.02, 0.03, 0.05)
+STAGES = (1, 2, 4)
+"""A staged inflator of this many charges instead of the throttled one."""
 
 
 @dataclass(frozen=True)
@@ -93,6 +101,7 @@ def actuator_requirements(
     bandwidths_hz: Sequence[float] = BANDWIDTHS_HZ,
     rates_m2_per_s: Sequence[float] = RATES_M2_PER_S,
     budgets_kg: Sequence[float] = BUDGETS_KG,
+    stages: Sequence[int] = STAGES,
 ) -> ActuatorRequirements:
     """Output switching on ``model``'s crash as each property varies from the scenario's finite actuators.
 
@@ -121,12 +130,42 @@ def actuator_requirements(
         ("vent_bandwidth_hz", bandwidths_hz),
         ("vent_rate_m2_per_s", rates_m2_per_s),
         ("inflator_budget_kg", budgets_kg),
+        ("inflator_stages", stages),
     ):
         for value in values:
-            changes: dict[str, Any] = {field: float(value)}
+            changes: dict[str, Any] = {field: int(value) if field == "inflator_stages" else float(value)}
             hic, gap, contact = run(dataclasses.replace(base, **changes))
             benefit = (conventional - hic) / (conventional - ideal) if conventional != ideal else 1.0
             points.append(ActuatorPoint(field, float(value), hic, gap, contact, benefit))
     return ActuatorRequirements(
         conventional_hic36=conventional, ideal_hic36=ideal, default_hic36=default, points=tuple(points)
     )
+
+
+def actuator_aware_hic36(
+    model: CrashModel, reference: ReferenceProfile, *, dead_zone_mps2: float = 2.0 * 9.81
+) -> tuple[float, tuple[LoopShapingController, LoopShapingController]]:
+    """Output switching's HIC36 with controllers designed on models identified through the finite actuators.
+
+    The scenario's finite ``[actuators]``, or the finite defaults; also the two controllers.
+    """
+    from ..sysid import InflatorChannel, VentChannel
+    from .design import design_input
+
+    own = model.scenario.actuators
+    actuated = CrashModel(
+        dataclasses.replace(model.scenario, actuators=own if not own.ideal else ActuatorParams(ideal=False))
+    )
+    baseline = actuated.simulate()
+    pair = tuple(
+        design_input(actuated, ch, baseline=baseline).design.controller for ch in (InflatorChannel(), VentChannel())
+    )
+    loop = DualInputLoop(
+        pair[0],
+        pair[1],
+        OutputSwitching(dead_zone_mps2),
+        reference,
+        actuated.info.vent_reference_m2,
+        actuators=actuated.scenario.actuators,
+    )
+    return summarize(actuated.simulate(controller=loop)).hic36, (pair[0], pair[1])

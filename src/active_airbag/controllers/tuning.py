@@ -303,6 +303,9 @@ def _quick_key(
     return misses, size, -float(np.mean([_bandwidth(loop) for loop in loops]))
 
 
+LOW_BANDWIDTHS_HZ = (20.0, 30.0, 50.0, 80.0)
+"""Target bandwidths [Hz] tried when none of the usual ones is stable on every model (a slow actuator)."""
+
 EXACT_CHECKS = 16
 """Candidates the tuner checks exactly at most (best by the grid first)."""
 
@@ -348,6 +351,27 @@ def _refine(
     return controller(result.x)
 
 
+def _largest_stable_gain(
+    base: LoopShapingController, plants: Sequence[control.StateSpace], taus_s: Sequence[float], crit: DesignCriteria
+) -> LoopShapingController | None:
+    """``base`` at half the largest gain that keeps every model's loop stable (bisection in log k), or None."""
+
+    def stable(k: float) -> bool:
+        design = evaluate_design(base.with_gain(k), plants, taus_s, crit)
+        return all(m.stable for m in design.margins)
+
+    sign = plant_sign(plants)
+    lo, hi = -6.0, 2.0  # log10 |k|
+    if not stable(sign * 10.0**lo):
+        return None
+    if stable(sign * 10.0**hi):
+        return base.with_gain(sign * 10.0**hi)
+    for _ in range(12):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(sign * 10.0**mid) else (lo, mid)
+    return base.with_gain(0.5 * sign * 10.0**lo)
+
+
 def tune(
     structure: LoopShapingController,
     plants: Sequence[control.StateSpace],
@@ -372,7 +396,11 @@ def tune(
     log k, log f_i, log f_lpf and beta from it minimises the grid key's misses
     and violation, and its result replaces the grid's when it is better
     exactly. Where no candidate reaches any target bandwidth, gains on a
-    logarithmic sweep are the candidates instead. With ``sampled_plants`` (the
+    logarithmic sweep are the candidates instead; where none of the best is
+    stable on every model (a plant with a slow actuator in it), the lower
+    target bandwidths :data:`LOW_BANDWIDTHS_HZ` are tried, and failing those
+    each f_i's candidate is half its largest gain that keeps every loop
+    stable (a 6 dB gain margin at least). With ``sampled_plants`` (the
     same models, discrete at the control period) the criteria count on the
     sampled loop as well: in the ranking and among the best by the grid, and
     for the chosen design exactly (:func:`~active_airbag.controllers.sampled_loop_margins`,
@@ -398,12 +426,14 @@ def tune(
                 continue
             cand = base.with_gain(k)
             ranked.append((_quick_key(cand, responses, crit, sampled), cand))
-    if not ranked:  # no bandwidth reachable: a gain sweep, so that the tuner still answers
+
+    def gain_sweep() -> list[tuple[tuple[int, float, float], LoopShapingController]]:
         sign = plant_sign(plants)
-        for base in bases:
-            for k in sign * np.logspace(-6, 2, 17):
-                cand = base.with_gain(float(k))
-                ranked.append((_quick_key(cand, responses, crit, sampled), cand))
+        swept = [base.with_gain(float(k)) for base in bases for k in sign * np.logspace(-6, 2, 33)]
+        return sorted(((_quick_key(c, responses, crit, sampled), c) for c in swept), key=lambda item: item[0])
+
+    if not ranked:  # no bandwidth reachable: a gain sweep, so that the tuner still answers
+        ranked = gain_sweep()
     ranked.sort(key=lambda item: item[0])
 
     def exact(cand: LoopShapingController) -> tuple[ControllerDesign, tuple[float, ...]]:
@@ -425,6 +455,27 @@ def tune(
         stable_seen += key[0] == 0
         if stable_seen >= 4:
             break
+    if stable_seen == 0:  # every target bandwidth destabilises some model (a slow actuator): lower ones
+        lower = []
+        for base in bases:
+            for bw in LOW_BANDWIDTHS_HZ:
+                try:
+                    k = gain_for_bandwidth(base, plants, bw, nyquist_hz=nyquist_hz, responses=responses)
+                except ParameterError:
+                    continue
+                cand = base.with_gain(k)
+                lower.append((_quick_key(cand, responses, crit, sampled), cand))
+        for _, cand in sorted(lower, key=lambda item: item[0])[:EXACT_CHECKS]:
+            design, key = exact(cand)
+            if best_key is None or key < best_key:
+                best, best_key = design, key
+    if best_key is not None and best_key[0] > 0:  # still none stable: the largest stable gain of each f_i
+        for base in bases:
+            stable_cand = _largest_stable_gain(base, plants, taus_s, crit)
+            if stable_cand is not None:
+                design, key = exact(stable_cand)
+                if best_key is None or key < best_key:
+                    best, best_key = design, key
     assert best is not None and best_key is not None
 
     def with_sampled(design: ControllerDesign) -> ControllerDesign:

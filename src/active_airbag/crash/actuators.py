@@ -19,9 +19,16 @@ Per period dt, with the command u:
   first-order lag of bandwidth f_v (exact for a held input:
   y += (1 - exp(-2 pi f_v dt)) (u_d - y)), its change limited to
   ``vent_rate_m2_per_s`` dt, clipped to [0, ``vent_max_area_m2``];
-* inflator: a first-order lag ``inflator_lag_s`` on the command, clipped to
+* inflator, throttled (``inflator_stages = 0``, the default): a first-order
+  lag ``inflator_lag_s`` on the command, clipped to
   [0, ``inflator_max_kg_per_s``], and to what remains of
-  ``inflator_budget_kg`` (once spent, the flow is zero).
+  ``inflator_budget_kg`` (once spent, the flow is zero);
+* inflator, staged (``inflator_stages = N``, 1-8): the budget is N equal
+  pyrotechnic charges; a charge, once fired, burns at the constant flow
+  budget / (N ``inflator_stage_burn_s``) for its burn time whatever is
+  commanded after; a further charge fires (one per period at most) while
+  the command exceeds the burning charges' flow by more than half a
+  charge's. A staged inflator can add gas in steps but never take it back.
 
 The defaults are stated assumptions, not a product's data sheet: a vent
 valve of about 100 Hz that strokes its full 10x area in 10 ms with 0.5 ms of
@@ -39,15 +46,21 @@ import numpy as np
 from .._compile import compiled
 from .._validation import bounded, validate
 
-__all__ = ["ActuatorParams", "actuator_state", "actuator_step"]
+__all__ = ["ActuatorParams", "actuated_step", "actuator_state", "actuator_step", "plant_actuators"]
 
 MAX_DELAY_PERIODS = 100
 """Longest vent delay the actuator model holds, in control periods."""
 
-# vector: [ideal, vent alpha, vent rate per period, delay periods, vent max, inflator alpha, inflator max, budget]
-# state:  [vent, inflator, gas used, started, buffer position, buffer (MAX_DELAY_PERIODS)]
-_IDEAL, _VA, _VR, _VD, _VMAX, _IA, _IMAX, _BUDGET = range(8)
-_V, _I, _USED, _STARTED, _POS, _BUF = range(6)
+MAX_STAGES = 8
+"""Most charges a staged inflator holds."""
+
+# vector: [ideal, vent alpha, vent rate per period, delay periods, vent max, inflator alpha, inflator max, budget,
+#          stages, stage burn periods]
+# state:  [vent, inflator, gas used, started, buffer position, charges fired, burn periods left (MAX_STAGES),
+#          buffer (MAX_DELAY_PERIODS)]
+_IDEAL, _VA, _VR, _VD, _VMAX, _IA, _IMAX, _BUDGET, _STAGES, _BURN = range(10)
+_V, _I, _USED, _STARTED, _POS, _FIRED, _LEFT = range(7)
+_BUF = _LEFT + MAX_STAGES
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -64,6 +77,10 @@ class ActuatorParams:
     inflator_lag_s, inflator_max_kg_per_s, inflator_budget_kg : float
         The controllable inflator's response lag [s], largest mass flow
         [kg/s] and gas for the controlled phase [kg].
+    inflator_stages : int
+        0 for a throttled inflator, else its number of charges (1-8).
+    inflator_stage_burn_s : float
+        How long one charge burns [s].
     """
 
     ideal: bool = True
@@ -74,6 +91,8 @@ class ActuatorParams:
     inflator_lag_s: float = bounded(0.001, low=0.0, high=0.05, doc="inflator response lag [s] (assumption)")
     inflator_max_kg_per_s: float = bounded(4.0, low=0.0, low_open=True, doc="largest inflator flow [kg/s]")
     inflator_budget_kg: float = bounded(0.03, low=0.0, doc="gas for the controlled phase [kg] (assumption)")
+    inflator_stages: int = bounded(0, low=0, high=MAX_STAGES, integer=True, doc="0: throttled; else charges")
+    inflator_stage_burn_s: float = bounded(0.005, low=0.0, low_open=True, high=0.05, doc="burn of a charge [s]")
 
     def __post_init__(self) -> None:
         validate(self, "actuators")
@@ -91,6 +110,8 @@ class ActuatorParams:
                 1.0 if self.inflator_lag_s == 0.0 else 1.0 - math.exp(-dt_s / self.inflator_lag_s),
                 self.inflator_max_kg_per_s,
                 self.inflator_budget_kg,
+                float(self.inflator_stages),
+                float(max(round(self.inflator_stage_burn_s / dt_s), 1)),
             ]
         )
 
@@ -125,6 +146,9 @@ def actuator_step(
     step = p[_VA] * (delayed - s[_V])
     step = min(max(step, -p[_VR]), p[_VR])
     s[_V] = min(max(s[_V] + step, 0.0), p[_VMAX])
+    stages = int(p[_STAGES])
+    if stages > 0:
+        return _staged(p, s, phi_cmd, stages, dt), s[_V]
     flow = s[_I] + p[_IA] * (phi_cmd - s[_I])
     flow = min(max(flow, 0.0), p[_IMAX])
     left = max(p[_BUDGET] - s[_USED], 0.0)
@@ -132,3 +156,51 @@ def actuator_step(
     s[_I] = flow
     s[_USED] += flow * dt
     return flow, s[_V]
+
+
+@compiled()
+def _staged(p: np.ndarray, s: np.ndarray, phi_cmd: float, stages: int, dt: float) -> float:
+    """A staged inflator's flow over one period (module docstring)."""
+    per_stage = p[_BUDGET] / (stages * p[_BURN] * dt)  # one charge's flow [kg/s]
+    burning = 0
+    for j in range(stages):
+        burning += s[_LEFT + j] > 0.0
+    fired = int(s[_FIRED])
+    if fired < stages and per_stage > 0.0 and phi_cmd > (burning + 0.5) * per_stage:
+        s[_LEFT + fired] = p[_BURN]
+        s[_FIRED] = fired + 1.0
+        burning += 1
+    flow = 0.0
+    for j in range(stages):
+        if s[_LEFT + j] > 0.0:
+            flow += per_stage
+            s[_LEFT + j] -= 1.0
+    s[_I] = flow
+    s[_USED] += flow * dt
+    return flow
+
+
+def plant_actuators(plant: object) -> ActuatorParams | None:
+    """The actuators of an embedded model's scenario (``[actuators]``); None (ideal) for other plants."""
+    actuators = getattr(getattr(plant, "scenario", None), "actuators", None)
+    return actuators if isinstance(actuators, ActuatorParams) else None
+
+
+def actuated_step(params: ActuatorParams | None, delta: float, n: int, dt_s: float, *, vent: bool) -> np.ndarray:
+    """What reaches the bag over ``n`` periods when a step of ``delta`` is commanded on one input [kg/s or m^2].
+
+    The small-signal response of the actuator to the step alone, from rest:
+    the identification experiments add it to the original input, so the
+    identified models hold the actuator's lag, delay and rate limit (the
+    step's own size). Both signs respond alike; ideal actuators pass the
+    step unchanged.
+    """
+    out = np.full(n, delta)
+    if params is None or params.ideal:
+        return out
+    p, s = params.vector(dt_s), actuator_state()
+    size = abs(delta)
+    for k in range(n):
+        phi, area = actuator_step(p, s, 0.0 if vent else size, size if vent else 0.0, 0.0, 0.0, dt_s)
+        out[k] = math.copysign(area if vent else phi, delta)
+    return out

@@ -57,6 +57,7 @@ def _actuator_section(summary: Mapping[str, object], figs: Mapping[str, Path]) -
         "vent_bandwidth_hz": ("vent bandwidth", "Hz", 1.0),
         "vent_rate_m2_per_s": ("vent rate limit", "m^2/s", 1.0),
         "inflator_budget_kg": ("inflator gas budget", "g", 1e3),
+        "inflator_stages": ("staged inflator", "charges", 1.0),
     }
     rows = []
     for p in study["points"]:

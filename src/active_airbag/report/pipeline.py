@@ -209,11 +209,12 @@ def _fig_dead_zone(sweeps: dict[str, DeadZoneSweep], path: Path) -> None:
 
 
 def _fig_actuators(study: ActuatorRequirements, path: Path) -> None:
-    fig, grid = new_figure(12, 3.6, 1, 3, margins=Margins(top=0.45))
+    fig, grid = new_figure(15, 3.6, 1, 4, margins=Margins(top=0.45))
     panels = (
         ("vent_bandwidth_hz", "vent bandwidth [Hz]", 1.0, True),
         ("vent_rate_m2_per_s", "vent rate limit [m$^2$/s]", 1.0, True),
         ("inflator_budget_kg", "inflator gas budget [g]", 1e3, False),
+        ("inflator_stages", "staged inflator: charges", 1.0, False),
     )
     for ax, (varied, label, scale, log) in zip(grid[0], panels, strict=True):
         pts = [p for p in study.points if p.varied == varied]

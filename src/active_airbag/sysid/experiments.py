@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.signal import butter, sosfiltfilt
 
+from ..crash.actuators import ActuatorParams, actuated_step, plant_actuators
 from ..crash.inputs import InputSchedule
 from ..errors import ParameterError, Problem, raise_problems
 from ..parallel import thread_map
@@ -271,6 +272,26 @@ def _check_points(model: Plant, design: StepDesign, channel: Channel) -> None:
             )
 
 
+def _through_actuator(
+    actuators: ActuatorParams,
+    channel: Channel,
+    phi0: FloatArray,
+    vent0: FloatArray,
+    t: FloatArray,
+    tau: float,
+    delta: float,
+) -> tuple[FloatArray, FloatArray]:
+    """The original inputs plus the step as ``actuators`` deliver it from ``tau`` (``delta`` in kg/s or m^2)."""
+    on = t >= tau - 1e-12
+    k0 = int(np.argmax(on))
+    dt = float(t[1] - t[0])
+    step = np.zeros_like(t)
+    step[k0:] = actuated_step(actuators, delta, t.size - k0, dt, vent=isinstance(channel, VentChannel))
+    if isinstance(channel, InflatorChannel):
+        return np.maximum(phi0 + step, 0.0), vent0
+    return phi0, np.maximum(vent0 + step, 0.0)
+
+
 def run_step_experiments(
     model: Plant,
     channel: Channel,
@@ -282,7 +303,11 @@ def run_step_experiments(
 ) -> StepExperiments:
     """Run every step of ``design`` on ``model`` for one input channel.
 
-    Runs are independent and go to a thread pool (the compiled loop releases
+    With finite actuators in the plant's scenario (``[actuators]``,
+    :mod:`active_airbag.crash.actuators`) each step reaches the bag as the
+    actuator delivers it (:func:`~active_airbag.crash.actuators.actuated_step`),
+    so that the identified models, and the margins designed on them, hold
+    the actuator's dynamics. Runs are independent and go to a thread pool (the compiled loop releases
     the GIL) of ``workers`` threads, by default one per available core
     (:mod:`active_airbag.parallel`). Each run gets its own
     noise seed (scenario seed + run number + 1).
@@ -297,9 +322,20 @@ def run_step_experiments(
     schedules: list[InputSchedule] = []
     lost: dict[tuple[float, float], float] = {}
     inputs: dict[tuple[float, float], FloatArray] = {}
+    actuators = plant_actuators(model)
     for tau in design.operating_points_s:
         for delta in design.signed_steps():
             phi, vent, frac = channel.perturb(phi0, vent0, t, tau, delta, vent_ref=vent_ref)
+            if actuators is not None and not actuators.ideal:  # the step as the actuator delivers it
+                phi, vent = _through_actuator(
+                    actuators,
+                    channel,
+                    phi0,
+                    vent0,
+                    t,
+                    tau,
+                    delta * (1.0 if isinstance(channel, InflatorChannel) else vent_ref),
+                )
             keys.append((tau, delta))
             schedules.append(_schedule(t, phi, vent))
             lost[(tau, delta)] = frac
