@@ -128,3 +128,19 @@ def test_a_staged_inflator_fires_whole_charges_and_never_takes_gas_back():
 def test_stages_are_whole_numbers_in_range():
     with pytest.raises(ParameterError, match="inflator_stages"):
         ActuatorParams(inflator_stages=9)
+
+
+def test_the_identification_step_is_what_the_actuator_delivers():
+    from active_airbag.crash.actuators import actuated_step
+
+    np.testing.assert_array_equal(actuated_step(None, 0.002, 5, DT, vent=True), 0.002)
+    params = ActuatorParams(ideal=False, vent_bandwidth_hz=50.0, vent_rate_m2_per_s=1e3, vent_delay_s=0.0003)
+    up = actuated_step(params, 0.002, 60, DT, vent=True)
+    down = actuated_step(params, -0.002, 60, DT, vent=True)
+    alpha = 1.0 - math.exp(-2 * math.pi * 50.0 * DT)
+    n = np.arange(1, 58)
+    np.testing.assert_array_equal(up[:3], 0.0)  # three periods of dead time
+    np.testing.assert_allclose(up[3:], 0.002 * (1.0 - (1.0 - alpha) ** n), rtol=1e-12)
+    np.testing.assert_array_equal(down, -up)  # both signs alike (the small-signal actuator)
+    flow = actuated_step(ActuatorParams(ideal=False, inflator_lag_s=0.001), 0.2, 30, DT, vent=False)
+    np.testing.assert_allclose(flow, 0.2 * (1.0 - math.exp(-DT / 0.001) ** np.arange(1, 31)), rtol=1e-12)

@@ -114,3 +114,20 @@ def test_design_frequency_grid_is_consistent_with_python_control(plants):
     direct = c.frequency_response(f)
     ref = np.squeeze(control.frequency_response(c.transfer_function(), 2 * np.pi * f).complex)
     np.testing.assert_allclose(direct, ref, rtol=1e-10)
+
+
+def test_the_tuner_gives_up_bandwidth_for_stability_behind_a_slow_actuator():
+    """A lightly damped mode behind a 0.5 ms dead time and a 100 Hz lag: no 120-300 Hz design is stable."""
+    import control
+
+    from active_airbag.controllers import LoopShapingController
+    from active_airbag.controllers.tuning import tune
+
+    wn = 2 * math.pi * 16.0
+    mode = control.tf([50.0 * wn**2], [1.0, 2 * 0.13 * wn, wn**2])
+    valve = control.tf([1.0], [1.0 / (2 * math.pi * 100.0), 1.0])
+    delay = control.tf(*control.pade(0.0005, 3))
+    plants = [control.ss(mode * valve * delay * g) for g in (0.8, 1.0, 1.2)]
+    design = tune(LoopShapingController(gain=1.0, integrator_hz=60.0), plants, [0.04, 0.05, 0.06])
+    assert all(m.stable for m in design.margins)
+    assert design.mean_bandwidth_hz < 100.0

@@ -222,6 +222,7 @@ def _violation(design: ControllerDesign) -> tuple[int, float]:
         total += max(0.0, m.sensitivity_peak_db - crit.max_sensitivity_db)
         total += max(0.0, m.s_max_below_low_db - crit.max_low_frequency_sensitivity_db)
         total += 0.0 if m.stable else 100.0
+        total += NO_CROSSOVER_PENALTY if not math.isfinite(m.bandwidth_hz) else 0.0
     return len(design.unmet), total
 
 
@@ -244,6 +245,7 @@ def _loop_key(loops: Sequence[np.ndarray], frequencies_hz: np.ndarray, crit: Des
         gms = [1.0 / mag[i] for i in cross180 if abs(abs(wrapped[i]) - 180.0) < 10.0]
         gm = min(gms, default=math.inf)
         for bad, amount in (
+            (gain_x.size == 0, NO_CROSSOVER_PENALTY),  # |L| never reaches 1 on the grid: the loop does nothing
             (pm < crit.min_phase_margin_deg, (crit.min_phase_margin_deg - pm) / 10.0),
             (gm < crit.min_gain_margin, crit.min_gain_margin - gm),
             (np.max(s_db) > crit.max_sensitivity_db, np.max(s_db) - crit.max_sensitivity_db),
@@ -302,6 +304,10 @@ def _quick_key(
         misses, size = misses + more, size + extra
     return misses, size, -float(np.mean([_bandwidth(loop) for loop in loops]))
 
+
+NO_CROSSOVER_PENALTY = 100.0
+"""What a loop without a gain crossover costs the tuner (as much as an unstable one): a gain so small that the
+loop does nothing must not win by missing the sensitivity bounds by less than a working loop does."""
 
 LOW_BANDWIDTHS_HZ = (20.0, 30.0, 50.0, 80.0)
 """Target bandwidths [Hz] tried when none of the usual ones is stable on every model (a slow actuator)."""
