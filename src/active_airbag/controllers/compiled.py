@@ -333,7 +333,9 @@ def _run(
     expected_phi, expected_vent = held_phi, held_vent
     # the estimator: its state, covariance and the measured vehicle acceleration, one period late
     xe = ex0.copy()
-    cov = np.diag(ep0)
+    cov = np.zeros((ex0.shape[0], ex0.shape[0]))
+    for i in range(ex0.shape[0]):
+        cov[i, i] = ep0[i]
     e_grid = np.array([dt, dt])
     e_table = np.zeros(n + 2)
     z = np.empty(N_MEAS)

@@ -33,6 +33,7 @@ recorded crash, for its error against the true head acceleration.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -135,6 +136,47 @@ def _limit(x: np.ndarray, x_prior: np.ndarray) -> None:
 
 
 @compiled()
+def _sandwich(a: np.ndarray, cov: np.ndarray, out: np.ndarray) -> None:
+    """out = a cov a^T, with plain loops (numba compiles them much faster than its BLAS bindings)."""
+    n = a.shape[0]
+    tmp = np.zeros((n, n))
+    for i in range(n):
+        for k in range(n):
+            aik = a[i, k]
+            if aik != 0.0:
+                for j in range(n):
+                    tmp[i, j] += aik * cov[k, j]
+    for i in range(n):
+        for j in range(i, n):
+            acc = 0.0
+            for k in range(n):
+                acc += tmp[i, k] * a[j, k]
+            out[i, j] = acc
+            out[j, i] = acc
+
+
+@compiled()
+def _inverse3(m: np.ndarray, out: np.ndarray) -> bool:
+    """The inverse of a 3 x 3 matrix by its cofactors; False where it is singular or not finite."""
+    c00 = m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1]
+    c01 = m[1, 2] * m[2, 0] - m[1, 0] * m[2, 2]
+    c02 = m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]
+    det = m[0, 0] * c00 + m[0, 1] * c01 + m[0, 2] * c02
+    if not (math.isfinite(det) and det != 0.0):
+        return False
+    out[0, 0] = c00 / det
+    out[1, 0] = c01 / det
+    out[2, 0] = c02 / det
+    out[0, 1] = (m[0, 2] * m[2, 1] - m[0, 1] * m[2, 2]) / det
+    out[1, 1] = (m[0, 0] * m[2, 2] - m[0, 2] * m[2, 0]) / det
+    out[2, 1] = (m[0, 1] * m[2, 0] - m[0, 0] * m[2, 1]) / det
+    out[0, 2] = (m[0, 1] * m[1, 2] - m[0, 2] * m[1, 1]) / det
+    out[1, 2] = (m[0, 2] * m[1, 0] - m[0, 0] * m[1, 2]) / det
+    out[2, 2] = (m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]) / det
+    return True
+
+
+@compiled()
 def ekf_update(
     t: float,
     x: np.ndarray,
@@ -170,21 +212,46 @@ def ekf_update(
         for j in range(N_MEAS):
             jac[j, i] = (hi[j] - h0[j]) / step
         xp[i] = x[i]
-    pht = cov @ jac.T
-    s_mat = jac @ pht
-    for j in range(N_MEAS):
-        s_mat[j, j] += r_diag[j]
-        innovation[j] = z[j] - h0[j]
-    if not (np.all(np.isfinite(s_mat)) and np.all(np.isfinite(innovation))):
+    pht = np.zeros((n, N_MEAS))  # P H^T
+    for i in range(n):
+        for k in range(n):
+            for j in range(N_MEAS):
+                pht[i, j] += cov[i, k] * jac[j, k]
+    s_mat = np.zeros((N_MEAS, N_MEAS))  # H P H^T + R
+    for a in range(N_MEAS):
+        for b in range(N_MEAS):
+            acc = r_diag[a] if a == b else 0.0
+            for k in range(n):
+                acc += jac[a, k] * pht[k, b]
+            s_mat[a, b] = acc
+        innovation[a] = z[a] - h0[a]
+    s_inv = np.empty((N_MEAS, N_MEAS))
+    if not (_inverse3(s_mat, s_inv) and np.all(np.isfinite(innovation))):
         innovation[:] = np.nan
         return np.nan  # the filter is lost (its model left the physical range): no estimate from here on
-    gain = pht @ np.linalg.inv(s_mat)
+    gain = np.zeros((n, N_MEAS))
+    for i in range(n):
+        for j in range(N_MEAS):
+            for k in range(N_MEAS):
+                gain[i, j] += pht[i, k] * s_inv[k, j]
     prior = x.copy()
-    x += gain @ innovation
+    for i in range(n):
+        for j in range(N_MEAS):
+            x[i] += gain[i, j] * innovation[j]
     _limit(x, prior)
-    ikh = np.eye(n) - gain @ jac
-    kr = gain * r_diag
-    cov[:, :] = ikh @ cov @ ikh.T + kr @ gain.T
+    ikh = np.zeros((n, n))  # I - K H
+    for i in range(n):
+        ikh[i, i] = 1.0
+        for j in range(n):
+            for k in range(N_MEAS):
+                ikh[i, j] -= gain[i, k] * jac[k, j]
+    _sandwich(ikh, cov.copy(), cov)
+    for i in range(n):  # + K R K^T (Joseph form)
+        for j in range(n):
+            acc = 0.0
+            for k in range(N_MEAS):
+                acc += gain[i, k] * r_diag[k] * gain[j, k]
+            cov[i, j] += acc
     dynamics.evaluate(t, x, phi, vent, p, grid, table, dx, y)
     return y[_HEAD_OUT]
 
@@ -230,7 +297,7 @@ def ekf_predict(
         dynamics.advance(t, xp, dt, substeps, phi, vent, p, grid, table, y, work, y_work)
         for j in range(n):
             jac[j, i] = (xp[j] - x[j]) / step
-    cov[:, :] = jac @ cov @ jac.T
+    _sandwich(jac, cov.copy(), cov)
     for i in range(n):
         cov[i, i] += q_diag[i]
 
@@ -253,7 +320,9 @@ def _estimate(
 ) -> None:
     n = t.shape[0]
     x = x0.copy()
-    cov = np.diag(p0)
+    cov = np.zeros((x.shape[0], x.shape[0]))
+    for i in range(x.shape[0]):
+        cov[i, i] = p0[i]
     grid = np.array([dt, dt])
     table = np.zeros(n + 2)
     innovation = np.empty(N_MEAS)
