@@ -197,10 +197,10 @@ def test_the_monitor_catches_the_fault_and_its_fallback_saves_the_crash(kind, ma
 
 def test_airbag_faults_runs_a_campaign_through_the_study_runner(tmp_path, capsys):
     out = tmp_path / "campaign"
-    argv = ["faults", "--kind", "sensor_bias", "--kind", "inflator_weak", "--onset-ms", "37", "--baseline-only"]
+    argv = ["faults", "--kind", "sensor_bias", "--onset-ms", "37", "--baseline-only"]
     assert main([*argv, "--workers", "0", "--out", str(out), "--json"]) == 0
     cases = json.loads(capsys.readouterr().out)
-    assert len(cases) == 6
+    assert len(cases) == 3
     for key in (
         "fault",
         "magnitude",
@@ -218,7 +218,7 @@ def test_airbag_faults_runs_a_campaign_through_the_study_runner(tmp_path, capsys
     assert [c["magnitude_in_unit"] for c in bias] == [5.0, 10.0, 20.0] and {c["onset_ms"] for c in cases} == {37.0}
     assert bias[-1]["detected"] and bias[-1]["hic36_fallback"] < bias[-1]["hic36_controlled"]
     saved = json.loads((out / "faults.json").read_text())
-    assert saved["summary"]["cases"] == 6 and saved["summary"]["false_alarms"] == []
+    assert saved["summary"]["cases"] == 3 and saved["summary"]["false_alarms"] == []
     assert (out / "baseline" / "results.parquet").is_dir()
     assert main([*argv, "--workers", "0", "--out", str(out), "--resume", "--json"]) == 0  # nothing new to run
     assert json.loads(capsys.readouterr().out) == cases

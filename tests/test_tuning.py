@@ -128,6 +128,8 @@ def test_the_tuner_gives_up_bandwidth_for_stability_behind_a_slow_actuator():
     valve = control.tf([1.0], [1.0 / (2 * math.pi * 100.0), 1.0])
     delay = control.tf(*control.pade(0.0005, 3))
     plants = [control.ss(mode * valve * delay * g) for g in (0.8, 1.0, 1.2)]
-    design = tune(LoopShapingController(gain=1.0, integrator_hz=60.0), plants, [0.04, 0.05, 0.06])
+    design = tune(
+        LoopShapingController(gain=1.0, integrator_hz=60.0), plants, [0.04, 0.05, 0.06], integrator_hz=(60.0,)
+    )
     assert all(m.stable for m in design.margins)
     assert design.mean_bandwidth_hz < 100.0

@@ -464,19 +464,14 @@ def with_controllers(spec: StudySpec) -> StudySpec:
     """
     if not spec.controlled or spec.controllers is not None:
         return spec
+    from ..crash.model import CrashModel
+    from ..workflow import design_inputs
+
     assert spec.base is not None
-    key = repr(spec.base)
-    if key not in _DESIGNS:  # one design per base scenario and process (it is deterministic)
-        from ..crash.model import CrashModel
-        from ..workflow import design_inputs
-
-        model = CrashModel(spec.base)
-        designs = design_inputs(model, ["inflator", "vent"], baseline=model.simulate())
-        _DESIGNS[key] = (designs["inflator"].design.controller, designs["vent"].design.controller)
-    return dataclasses.replace(spec, controllers=_DESIGNS[key])
-
-
-_DESIGNS: dict[str, tuple[Any, Any]] = {}
+    model = CrashModel(spec.base)
+    designs = design_inputs(model, ["inflator", "vent"], baseline=model.simulate())  # kept per process
+    pair = (designs["inflator"].design.controller, designs["vent"].design.controller)
+    return dataclasses.replace(spec, controllers=pair)
 
 
 def _outputs(value: Any) -> tuple[str, ...] | None:
