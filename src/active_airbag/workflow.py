@@ -16,11 +16,8 @@ same functions instead of repeating them:
 
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-
-import numpy as np
 
 from .controllers.closed_loop import ClosedLoopResult, LtiLoopResult, SingleInputLoop, run_single_input, simulate_lti
 from .controllers.design import (
@@ -86,42 +83,18 @@ def design_inputs(
     """Identify each input in ``names`` ("inflator", "vent") on ``plant`` and design its controller.
 
     See :func:`~active_airbag.controllers.design.design_input` for the
-    tuning and ``target_bandwidth_hz``. On the embedded model a design is
-    kept for the process, keyed on every parameter of the scenario, the
-    baseline's signals and the settings (identification and tuning are
-    deterministic): the same design asked for twice is made once.
+    tuning and ``target_bandwidth_hz`` (and for the designs it keeps per process).
     """
-    out = {}
-    for name in names:
-        key = _design_key(plant, name, baseline, target_bandwidth_hz, automatic_tuning)
-        design = _DESIGNS.get(key) if key is not None else None
-        if design is None:
-            design = design_input(
-                plant,
-                CHANNELS[name],
-                baseline=baseline,
-                target_bandwidth_hz=target_bandwidth_hz,
-                automatic_tuning=automatic_tuning,
-            )
-            if key is not None:
-                _DESIGNS[key] = design
-        out[name] = design
-    return out
-
-
-_DESIGNS: dict[str, InputDesign] = {}
-
-
-def _design_key(plant: Plant, name: str, baseline: SimulationResult, bandwidth_hz: float, tuning: bool) -> str | None:
-    """What decides a design on the embedded model (None for other plants: not kept)."""
-    from .crash.model import CrashModel
-
-    if type(plant) is not CrashModel:
-        return None
-    digest = hashlib.sha256()
-    for signal in (baseline.time_s, baseline.sensor_head_accel_mps2, baseline.inflator_kg_per_s, baseline.vent_area_m2):
-        digest.update(np.ascontiguousarray(signal, dtype=float).tobytes())
-    return f"{plant.scenario!r}\n{name}\n{bandwidth_hz!r}\n{tuning}\n{digest.hexdigest()}"
+    return {
+        name: design_input(
+            plant,
+            CHANNELS[name],
+            baseline=baseline,
+            target_bandwidth_hz=target_bandwidth_hz,
+            automatic_tuning=automatic_tuning,
+        )
+        for name in names
+    }
 
 
 def input_loop(

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass, replace
 
 import control
+import numpy as np
 
 from ..crash.inputs import InputSchedule
 from ..errors import ParameterError
@@ -53,8 +55,56 @@ def design_input(
 
     With ``automatic_tuning`` the tuner searches f_i and k against the criteria;
     otherwise the thesis's f_i, f_lpf 1000 Hz and beta 0.7 are kept and k is set
-    for ``target_bandwidth_hz``.
+    for ``target_bandwidth_hz``. On the embedded model, a design with the
+    default identification and criteria is kept for the process, keyed on
+    every parameter of the scenario, the baseline's signals and the settings
+    (identification and tuning are deterministic): asked for twice, it is
+    made once.
     """
+    key = _design_key(model, channel, baseline, target_bandwidth_hz, automatic_tuning)
+    if key is not None and identification is None and criteria is None and step_design is None and key in _DESIGNS:
+        return _DESIGNS[key]
+    found = _design(
+        model, channel, baseline, identification, target_bandwidth_hz, automatic_tuning, criteria, step_design
+    )
+    if key is not None and identification is None and criteria is None and step_design is None:
+        _DESIGNS[key] = found
+    return found
+
+
+_DESIGNS: dict[str, InputDesign] = {}
+
+
+def _design_key(
+    model: Plant, channel: Channel, baseline: SimulationResult | None, bandwidth_hz: float, tuning: bool
+) -> str | None:
+    """What decides a default design on the embedded model; None for other plants (their designs are not kept)."""
+    from ..crash.model import CrashModel
+
+    if type(model) is not CrashModel:
+        return None
+    digest = hashlib.sha256()
+    if baseline is not None:
+        for signal in (
+            baseline.time_s,
+            baseline.sensor_head_accel_mps2,
+            baseline.inflator_kg_per_s,
+            baseline.vent_area_m2,
+        ):
+            digest.update(np.ascontiguousarray(signal, dtype=float).tobytes())
+    return f"{model.scenario!r}\n{channel!r}\n{bandwidth_hz!r}\n{tuning}\n{digest.hexdigest()}"
+
+
+def _design(
+    model: Plant,
+    channel: Channel,
+    baseline: SimulationResult | None,
+    identification: Identification | None,
+    target_bandwidth_hz: float,
+    automatic_tuning: bool,
+    criteria: DesignCriteria | None,
+    step_design: StepDesign | None,
+) -> InputDesign:
     ident = identification or identify(model, channel, step_design, baseline=baseline)
     plants = tuple(to_continuous(m.realization.system) for m in ident.models)
     sampled = [m.realization.system for m in ident.models]  # the discrete models, as the loop runs on them
