@@ -96,3 +96,15 @@ def test_an_impact_speed_given_for_a_csv_pulse_is_checked(tmp_path):
     for bad in (math.nan, -15.0, 1e9):
         with pytest.raises(ParameterError, match="impact_speed_mps"):
             load_pulse_csv(f, impact_speed_mps=bad)
+
+
+def test_the_vehicle_motion_integral_is_scipys_trapezoid():
+    from scipy.integrate import cumulative_trapezoid
+
+    from active_airbag.crash.pulse import _cumulative_trapezoid
+
+    x = np.sort(np.random.default_rng(2).uniform(0.0, 0.2, 300))
+    y = np.sin(40.0 * x) * 300.0
+    np.testing.assert_allclose(
+        _cumulative_trapezoid(y, x), cumulative_trapezoid(y, x, initial=0.0), rtol=1e-12, atol=1e-12
+    )

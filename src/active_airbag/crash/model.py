@@ -148,7 +148,7 @@ def _uniform_pulse(pulse: CrashPulse) -> tuple[FloatArray, FloatArray]:
     """
     t, a = pulse.time_s, pulse.accel_mps2
     steps = np.diff(t)
-    if np.allclose(steps, steps[0], rtol=1e-9, atol=0.0):
+    if np.all(np.abs(steps - steps[0]) <= 1e-9 * abs(steps[0])):  # np.allclose's test, without its overhead
         return np.array([t[0], steps[0]]), np.ascontiguousarray(a, dtype=float)
     grid = np.arange(t[0], t[-1] + 0.5 * PULSE_GRID_S, PULSE_GRID_S)
     return np.array([t[0], PULSE_GRID_S]), np.interp(grid, t, a)

@@ -389,6 +389,15 @@ class VehicleMotion:
         return float(np.max(self.position_m))
 
 
+def _cumulative_trapezoid(y: FloatArray, x: FloatArray) -> FloatArray:
+    """The running trapezoidal integral of y(x) from x[0] (``scipy.integrate.cumulative_trapezoid`` with
+    ``initial=0``; tested equal), without its array-API wrapping, which costs more than the sum on a study's run."""
+    out = np.empty_like(y)
+    out[0] = 0.0
+    np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(x), out=out[1:])
+    return out
+
+
 def vehicle_motion(pulse: CrashPulse, time_s: FloatArray) -> VehicleMotion:
     """Integrate a pulse to velocity and position on ``time_s`` (from t = 0).
 
@@ -403,10 +412,8 @@ def vehicle_motion(pulse: CrashPulse, time_s: FloatArray) -> VehicleMotion:
     if tg.size == 0 or tg[0] > 0.0:
         tg = np.concatenate(([0.0], tg))
     ag = np.interp(tg, tp, pulse.accel_mps2, left=0.0, right=0.0)
-    from scipy.integrate import cumulative_trapezoid  # imported here: the CLI starts faster without it
-
-    vg = pulse.impact_speed_mps + cumulative_trapezoid(ag, tg, initial=0.0)
-    xg = cumulative_trapezoid(vg, tg, initial=0.0)
+    vg = pulse.impact_speed_mps + _cumulative_trapezoid(ag, tg)
+    xg = _cumulative_trapezoid(vg, tg)
     a = np.interp(t, tp, pulse.accel_mps2, left=0.0, right=0.0)
     v = np.interp(t, tg, vg, right=vg[-1])
     x = np.interp(t, tg, xg)
