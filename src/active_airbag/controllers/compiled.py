@@ -39,7 +39,7 @@ from ..crash import dynamics
 from ..crash.actuators import ActuatorParams, actuator_state, actuator_step
 from ..crash.layout import Output, State
 from ..crash.sensors import FAULT_STATE_SIZE, actuator_fault, fault_vector, sensor_fault
-from ..estimation.ekf import N_MEAS, EstimatorSetup, ekf_predict, ekf_update, estimator_setup
+from ..estimation.ekf import N_MEAS, EstimatorSetup, ekf_predict, ekf_update, estimator_setup, initial_covariance
 from .monitor import (
     ESTIMATOR_LOST,
     FALLBACK_CONVENTIONAL,
@@ -333,9 +333,7 @@ def _run(
     expected_phi, expected_vent = held_phi, held_vent
     # the estimator: its state, covariance and the measured vehicle acceleration, one period late
     xe = ex0.copy()
-    cov = np.zeros((ex0.shape[0], ex0.shape[0]))
-    for i in range(ex0.shape[0]):
-        cov[i, i] = ep0[i]
+    cov = initial_covariance(ep0)
     e_grid = np.array([dt, dt])
     e_table = np.zeros(n + 2)
     z = np.empty(N_MEAS)

@@ -417,21 +417,26 @@ def tune(
     responses = _plant_responses(plants)
     sampled = _Sampled.of(sampled_plants) if sampled_plants else None
     names = tuple(labels) if labels is not None else ()
-    ranked: list[tuple[tuple[int, float, float], LoopShapingController]] = []
     bases = [
         replace(structure, integrator_hz=f_i, lowpass_hz=f_lpf, lowpass_damping=beta)
         for f_lpf in lowpass_hz or (structure.lowpass_hz,)
         for beta in lowpass_damping or (structure.lowpass_damping,)
         for f_i in integrator_hz
     ]
-    for base in bases:
-        for bw in bandwidths_hz:
-            try:
-                k = gain_for_bandwidth(base, plants, bw, nyquist_hz=nyquist_hz, responses=responses)
-            except ParameterError:
-                continue
-            cand = base.with_gain(k)
-            ranked.append((_quick_key(cand, responses, crit, sampled), cand))
+
+    def at_bandwidths(targets: Sequence[float]) -> list[tuple[tuple[int, float, float], LoopShapingController]]:
+        found = []
+        for base in bases:
+            for bw in targets:
+                try:
+                    k = gain_for_bandwidth(base, plants, bw, nyquist_hz=nyquist_hz, responses=responses)
+                except ParameterError:
+                    continue
+                cand = base.with_gain(k)
+                found.append((_quick_key(cand, responses, crit, sampled), cand))
+        return sorted(found, key=lambda item: item[0])
+
+    ranked = at_bandwidths(bandwidths_hz)
 
     def gain_sweep() -> list[tuple[tuple[int, float, float], LoopShapingController]]:
         sign = plant_sign(plants)
@@ -440,7 +445,6 @@ def tune(
 
     if not ranked:  # no bandwidth reachable: a gain sweep, so that the tuner still answers
         ranked = gain_sweep()
-    ranked.sort(key=lambda item: item[0])
 
     def exact(cand: LoopShapingController) -> tuple[ControllerDesign, tuple[float, ...]]:
         design = replace(evaluate_design(cand, plants, taus_s, crit), labels=names)
@@ -462,16 +466,7 @@ def tune(
         if stable_seen >= 4:
             break
     if stable_seen == 0:  # every target bandwidth destabilises some model (a slow actuator): lower ones
-        lower = []
-        for base in bases:
-            for bw in LOW_BANDWIDTHS_HZ:
-                try:
-                    k = gain_for_bandwidth(base, plants, bw, nyquist_hz=nyquist_hz, responses=responses)
-                except ParameterError:
-                    continue
-                cand = base.with_gain(k)
-                lower.append((_quick_key(cand, responses, crit, sampled), cand))
-        for _, cand in sorted(lower, key=lambda item: item[0])[:EXACT_CHECKS]:
+        for _, cand in at_bandwidths(LOW_BANDWIDTHS_HZ)[:EXACT_CHECKS]:
             design, key = exact(cand)
             if best_key is None or key < best_key:
                 best, best_key = design, key

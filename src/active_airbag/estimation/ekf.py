@@ -49,7 +49,14 @@ if TYPE_CHECKING:
     from ..crash.sensors import SensorParams
     from ..plant import SimulationResult
 
-__all__ = ["EstimatorSetup", "ekf_predict", "ekf_update", "estimate_run", "estimator_setup", "head_estimate"]
+__all__ = [
+    "EstimatorSetup",
+    "ekf_predict",
+    "ekf_update",
+    "estimate_run",
+    "estimator_setup",
+    "initial_covariance",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -115,6 +122,16 @@ def estimator_setup(model: CrashModel, sensors: SensorParams) -> EstimatorSetup:
     )
     p0 = (1.0e-3 * _STEP_SCALE) ** 2
     return EstimatorSetup(params=model.params, x0=initial_state(s), q_diag=q, r_diag=r, p0_diag=p0)
+
+
+@compiled()
+def initial_covariance(p0_diag: np.ndarray) -> np.ndarray:
+    """The filter's covariance at the start: diagonal ``p0_diag``."""
+    n = p0_diag.shape[0]
+    cov = np.zeros((n, n))
+    for i in range(n):
+        cov[i, i] = p0_diag[i]
+    return cov
 
 
 @compiled()
@@ -257,17 +274,6 @@ def ekf_update(
 
 
 @compiled()
-def head_estimate(
-    t: float, x: np.ndarray, phi: float, vent: float, p: np.ndarray, grid: np.ndarray, table: np.ndarray
-) -> float:
-    """The estimator's head acceleration at ``x`` [m/s^2]."""
-    dx = np.empty(x.shape[0])
-    y = np.empty(dynamics.N_OUTPUTS)
-    dynamics.evaluate(t, x, phi, vent, p, grid, table, dx, y)
-    return y[_HEAD_OUT]
-
-
-@compiled()
 def ekf_predict(
     t: float,
     x: np.ndarray,
@@ -320,9 +326,7 @@ def _estimate(
 ) -> None:
     n = t.shape[0]
     x = x0.copy()
-    cov = np.zeros((x.shape[0], x.shape[0]))
-    for i in range(x.shape[0]):
-        cov[i, i] = p0[i]
+    cov = initial_covariance(p0)
     grid = np.array([dt, dt])
     table = np.zeros(n + 2)
     innovation = np.empty(N_MEAS)
