@@ -8,6 +8,7 @@ instance so that one error lists them all (see ``errors.raise_problems``).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import Any
 
@@ -69,19 +70,23 @@ def _violates(value: float, meta: dict[str, Any]) -> bool:
     return False
 
 
+@functools.lru_cache(maxsize=None)
+def _bounded_fields(cls: type) -> tuple[tuple[str, dict[str, Any]], ...]:
+    """The bounded fields of a dataclass and their range metadata (read once per class: a study checks thousands)."""
+    return tuple((f.name, dict(f.metadata)) for f in dataclasses.fields(cls) if "low" in f.metadata)
+
+
 def check_bounds(obj: Any) -> list[Problem]:
     """Every bounded field of ``obj`` that is not a finite number in its range."""
     problems: list[Problem] = []
-    for f in dataclasses.fields(obj):
-        if "low" not in f.metadata:
-            continue
-        value = getattr(obj, f.name)
-        integer = bool(f.metadata.get("integer"))
+    for name, meta in _bounded_fields(type(obj)):
+        value = getattr(obj, name)
+        integer = bool(meta.get("integer"))
         if isinstance(value, bool) or not isinstance(value, int if integer else (int, float)):
-            problems.append((f.name, value, describe_range(dict(f.metadata)) if integer else "a number"))
+            problems.append((name, value, describe_range(meta) if integer else "a number"))
             continue
-        if not math.isfinite(value) or _violates(float(value), dict(f.metadata)):
-            problems.append((f.name, value, describe_range(dict(f.metadata))))
+        if not math.isfinite(value) or _violates(float(value), meta):
+            problems.append((name, value, describe_range(meta)))
     return problems
 
 

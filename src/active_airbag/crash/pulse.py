@@ -21,6 +21,7 @@ change and the share of the first hump are exactly as requested.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -371,17 +372,35 @@ def pulse_warnings(pulse: CrashPulse, end_time_s: float) -> tuple[str, ...]:
 class VehicleMotion:
     """Vehicle kinematics on a time grid (absolute frame, forward positive).
 
+    The velocity and the displacement are integrated from the pulse when
+    first asked for (a study's run never asks: it needs the occupant's
+    figures only).
+
     Attributes
     ----------
-    time_s, accel_mps2, velocity_mps, position_m : ndarray, shape (n,)
-        Time [s], acceleration [m/s^2], velocity [m/s] and displacement since
-        t = 0 [m].
+    time_s, accel_mps2 : ndarray, shape (n,)
+        Time [s] and acceleration [m/s^2].
+    pulse : CrashPulse
+        The pulse the motion comes from.
     """
 
     time_s: FloatArray
     accel_mps2: FloatArray
-    velocity_mps: FloatArray
-    position_m: FloatArray
+    pulse: CrashPulse
+
+    @functools.cached_property
+    def _integrated(self) -> tuple[FloatArray, FloatArray]:
+        return _integrate(self.pulse, self.time_s)
+
+    @property
+    def velocity_mps(self) -> FloatArray:
+        """Velocity [m/s]."""
+        return self._integrated[0]
+
+    @property
+    def position_m(self) -> FloatArray:
+        """Displacement since t = 0 [m]."""
+        return self._integrated[1]
 
     @property
     def dynamic_crush_m(self) -> float:
@@ -399,13 +418,20 @@ def _cumulative_trapezoid(y: FloatArray, x: FloatArray) -> FloatArray:
 
 
 def vehicle_motion(pulse: CrashPulse, time_s: FloatArray) -> VehicleMotion:
-    """Integrate a pulse to velocity and position on ``time_s`` (from t = 0).
+    """The vehicle's motion on ``time_s`` (from t = 0); velocity and position on demand (:func:`_integrate`)."""
+    t = np.asarray(time_s, dtype=float)
+    return VehicleMotion(
+        time_s=t, accel_mps2=np.interp(t, pulse.time_s, pulse.accel_mps2, left=0.0, right=0.0), pulse=pulse
+    )
+
+
+def _integrate(pulse: CrashPulse, t: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Integrate a pulse to velocity and position on ``t``.
 
     The pulse is integrated on its own grid (trapezoidal rule, exact for the
     piecewise-linear interpolant used by the crash model) and then
-    interpolated to ``time_s``.
+    interpolated to ``t``.
     """
-    t = np.asarray(time_s, dtype=float)
     tp = pulse.time_s
     tg = tp[: np.searchsorted(tp, t[-1], side="left") + 1]  # as far as asked, and the sample past the end
     tg = tg[tg >= 0.0]
@@ -414,9 +440,8 @@ def vehicle_motion(pulse: CrashPulse, time_s: FloatArray) -> VehicleMotion:
     ag = np.interp(tg, tp, pulse.accel_mps2, left=0.0, right=0.0)
     vg = pulse.impact_speed_mps + _cumulative_trapezoid(ag, tg)
     xg = _cumulative_trapezoid(vg, tg)
-    a = np.interp(t, tp, pulse.accel_mps2, left=0.0, right=0.0)
     v = np.interp(t, tg, vg, right=vg[-1])
     x = np.interp(t, tg, xg)
     beyond = t > tg[-1]
     x = np.where(beyond, xg[-1] + vg[-1] * (t - tg[-1]), x)
-    return VehicleMotion(time_s=t, accel_mps2=a, velocity_mps=v, position_m=x)
+    return v, x

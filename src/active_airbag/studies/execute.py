@@ -111,13 +111,33 @@ def worker_config(*, fmu: bool) -> Any:
     """The Dask configuration a local cluster's workers need while it lives (a context manager).
 
     An FMU run starts a process of its own (:class:`~active_airbag.fmi.FmuRun`),
-    which a daemonic worker may not; a nanny reads the setting whenever it
-    (re)starts its worker, so it must hold for the cluster's whole life.
+    which a daemonic worker may not; the workers' malloc settings
+    (:data:`WORKER_MALLOC`) and no profiler, for speed. A nanny reads the
+    settings whenever it (re)starts its worker, so they must hold for the
+    cluster's whole life.
     """
     import dask
     import distributed  # noqa: F401  (its defaults in the config first: leaving the context restores only them)
 
-    return dask.config.set({"distributed.worker.daemon": not fmu})
+    return dask.config.set(
+        {
+            "distributed.worker.daemon": not fmu,
+            "distributed.worker.profile.enabled": False,  # its stack sampling every 10 ms costs 2 % of a run
+            **{f"distributed.nanny.pre-spawn-environ.{k}": v for k, v in WORKER_MALLOC.items()},
+        }
+    )
+
+
+WORKER_MALLOC = {"MALLOC_TRIM_THRESHOLD_": 1 << 28, "MALLOC_MMAP_THRESHOLD_": 1 << 25}
+"""glibc's malloc settings of the local cluster's workers.
+
+Dask's default (``MALLOC_TRIM_THRESHOLD_`` = 64 KiB, which also turns off
+glibc's dynamic mmap threshold) returns memory to the system after almost
+every run, and a run's state and output tables (200-300 KiB) then come from
+fresh mmap'ed pages each time: measured, a study run costs 3.44 ms instead of
+2.92 ms. A high trim threshold with a 32 MiB mmap threshold keeps them on the
+heap (2.87 ms); a worker holds a few MiB, so nothing is lost. Workers of an
+external cluster keep their own settings (docs/envelope.md)."""
 
 
 def _client(scheduler: str | None, workers: int, timeout_s: float) -> Any:
@@ -174,8 +194,8 @@ def run_study(
     points = list(study_points(spec))
     todo = [p for p in points if not store.done or run_key_of_point(spec, p) not in store.done]
     skipped = len(points) - len(todo)
-    own_fmu_cluster = spec.plant is not None and scheduler is None
-    with worker_config(fmu=True) if own_fmu_cluster else contextlib.nullcontext():  # while the cluster lives
+    own_cluster = scheduler is None
+    with worker_config(fmu=spec.plant is not None) if own_cluster else contextlib.nullcontext():  # its whole life
         n_workers = (os.cpu_count() or 1) if workers is None else workers
         client = None if (scheduler is None and n_workers == 0) else _client(scheduler, n_workers, connect_timeout_s)
         try:
