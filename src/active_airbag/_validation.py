@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+from collections.abc import Hashable
 from typing import Any
 
 from .errors import Problem, raise_problems
@@ -70,16 +71,18 @@ def _violates(value: float, meta: dict[str, Any]) -> bool:
     return False
 
 
-@functools.lru_cache(maxsize=None)
-def _bounded_fields(cls: type) -> tuple[tuple[str, dict[str, Any]], ...]:
+@functools.cache
+def _bounded_fields(cls: Hashable) -> tuple[tuple[str, dict[str, Any]], ...]:
     """The bounded fields of a dataclass and their range metadata (read once per class: a study checks thousands)."""
+    assert isinstance(cls, type)
     return tuple((f.name, dict(f.metadata)) for f in dataclasses.fields(cls) if "low" in f.metadata)
 
 
 def check_bounds(obj: Any) -> list[Problem]:
     """Every bounded field of ``obj`` that is not a finite number in its range."""
     problems: list[Problem] = []
-    for name, meta in _bounded_fields(type(obj)):
+    cls: Hashable = type(obj)
+    for name, meta in _bounded_fields(cls):
         value = getattr(obj, name)
         integer = bool(meta.get("integer"))
         if isinstance(value, bool) or not isinstance(value, int if integer else (int, float)):
