@@ -8,9 +8,7 @@ instance so that one error lists them all (see ``errors.raise_problems``).
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
-from collections.abc import Hashable
 from typing import Any
 
 from .errors import Problem, raise_problems
@@ -71,18 +69,22 @@ def _violates(value: float, meta: dict[str, Any]) -> bool:
     return False
 
 
-@functools.cache
-def _bounded_fields(cls: Hashable) -> tuple[tuple[str, dict[str, Any]], ...]:
+_FIELDS: dict[type, tuple[tuple[str, dict[str, Any]], ...]] = {}
+
+
+def _bounded_fields(cls: type) -> tuple[tuple[str, dict[str, Any]], ...]:
     """The bounded fields of a dataclass and their range metadata (read once per class: a study checks thousands)."""
-    assert isinstance(cls, type)
-    return tuple((f.name, dict(f.metadata)) for f in dataclasses.fields(cls) if "low" in f.metadata)
+    found = _FIELDS.get(cls)
+    if found is None:
+        found = tuple((f.name, dict(f.metadata)) for f in dataclasses.fields(cls) if "low" in f.metadata)
+        _FIELDS[cls] = found
+    return found
 
 
 def check_bounds(obj: Any) -> list[Problem]:
     """Every bounded field of ``obj`` that is not a finite number in its range."""
     problems: list[Problem] = []
-    cls: Hashable = type(obj)
-    for name, meta in _bounded_fields(cls):
+    for name, meta in _bounded_fields(type(obj)):
         value = getattr(obj, name)
         integer = bool(meta.get("integer"))
         if isinstance(value, bool) or not isinstance(value, int if integer else (int, float)):
