@@ -108,3 +108,18 @@ def test_the_vehicle_motion_integral_is_scipys_trapezoid():
     np.testing.assert_allclose(
         _cumulative_trapezoid(y, x), cumulative_trapezoid(y, x, initial=0.0), rtol=1e-12, atol=1e-12
     )
+
+
+@pytest.mark.parametrize("name", ["thesis-baseline", "frontal-barrier"])
+def test_a_pulse_sampled_uniform_gives_the_model_the_table_the_check_would(name):
+    import dataclasses
+
+    from active_airbag.crash.model import _uniform_pulse
+    from active_airbag.scenarios import get_scenario
+
+    pulse = get_scenario(name).pulse.sample()
+    assert pulse.uniform_dt_s is not None
+    told = _uniform_pulse(pulse)
+    checked = _uniform_pulse(dataclasses.replace(pulse, uniform_dt_s=None))
+    np.testing.assert_array_equal(told[0], checked[0])
+    np.testing.assert_array_equal(told[1], checked[1])

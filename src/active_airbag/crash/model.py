@@ -147,6 +147,8 @@ def _uniform_pulse(pulse: CrashPulse) -> tuple[FloatArray, FloatArray]:
     kept as it is; any other is interpolated linearly onto ``PULSE_GRID_S``.
     """
     t, a = pulse.time_s, pulse.accel_mps2
+    if pulse.uniform_dt_s is not None:
+        return np.array([t[0], pulse.uniform_dt_s]), np.ascontiguousarray(a, dtype=float)
     steps = np.diff(t)
     if np.all(np.abs(steps - steps[0]) <= 1e-9 * abs(steps[0])):  # np.allclose's test, without its overhead
         return np.array([t[0], steps[0]]), np.ascontiguousarray(a, dtype=float)

@@ -64,11 +64,16 @@ class CrashPulse:
         Held at zero outside the table.
     impact_speed_mps : float
         Forward vehicle speed at t = 0 [m/s].
+    uniform_dt_s : float or None
+        The sample interval where the sampler made the grid uniform itself
+        (so that the model need not check 25 000 intervals per run); None
+        for a table read as it is.
     """
 
     time_s: FloatArray
     accel_mps2: FloatArray
     impact_speed_mps: float
+    uniform_dt_s: float | None = None
 
     @property
     def delta_v_mps(self) -> float:
@@ -117,7 +122,7 @@ class AnalyticPulse:
         accel = -(a1 * _sin2_hump(t, 0.0, self.first_hump_end_s)) - a2 * _sin2_hump(
             t, self.second_hump_start_s, self.second_hump_end_s
         )
-        return CrashPulse(time_s=t, accel_mps2=accel, impact_speed_mps=self.impact_speed_mps)
+        return CrashPulse(time_s=t, accel_mps2=accel, impact_speed_mps=self.impact_speed_mps, uniform_dt_s=dt_s)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -185,7 +190,7 @@ class BarrierPulse:
             n,
         )
         time = np.arange(n, dtype=np.float64) * dt_s
-        return CrashPulse(time_s=time, accel_mps2=accel, impact_speed_mps=self.impact_speed_mps)
+        return CrashPulse(time_s=time, accel_mps2=accel, impact_speed_mps=self.impact_speed_mps, uniform_dt_s=dt_s)
 
 
 @dataclass(frozen=True, kw_only=True)
