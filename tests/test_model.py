@@ -152,3 +152,24 @@ def test_a_run_of_fewer_than_two_periods_is_a_parameter_error(model):
     coarse = dataclasses.replace(model.scenario, simulation=SimulationSettings(control_dt_s=0.01, end_time_s=0.004))
     with pytest.raises(ParameterError, match="at least 2 periods"):
         CrashModel(coarse).simulate()
+
+
+def test_a_dual_stage_inflator_splits_its_gas_and_the_late_stage_softens_the_bag():
+    import dataclasses
+
+    from active_airbag.crash.inputs import original_inputs
+    from active_airbag.evaluation import summarize
+    from active_airbag.scenarios import get_scenario
+
+    base = get_scenario("thesis-baseline")
+    single = original_inputs(base.inputs)
+    dual = dataclasses.replace(base.inputs, inflator_stage2_share=0.4, inflator_stage2_delay_s=0.015)
+    both = original_inputs(dual)
+    dt = both.time_s[1] - both.time_s[0]
+    assert np.sum(both.inflator_kg_per_s) * dt == pytest.approx(np.sum(single.inflator_kg_per_s) * dt, rel=1e-6)
+    early = both.time_s < 0.006 + 0.015
+    assert np.sum(both.inflator_kg_per_s[early]) == pytest.approx(0.6 * np.sum(single.inflator_kg_per_s[early]))
+    at_once = dataclasses.replace(dual, inflator_stage2_delay_s=0.0)
+    np.testing.assert_allclose(original_inputs(at_once).inflator_kg_per_s, single.inflator_kg_per_s, rtol=1e-12)
+    late = CrashModel(dataclasses.replace(base, inputs=dataclasses.replace(dual, inflator_stage2_delay_s=0.1)))
+    assert summarize(late.simulate()).hic36 < summarize(CrashModel(base).simulate()).hic36

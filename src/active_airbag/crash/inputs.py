@@ -86,18 +86,27 @@ class InputSchedule:
         return np.ascontiguousarray(phi, dtype=float), np.ascontiguousarray(vent, dtype=float)
 
 
+def _stage(params: OriginalInputs, t: np.ndarray, fire_s: float) -> np.ndarray:
+    """The mass flow of the whole charge M fired at ``fire_s``: the gamma-shaped tank-test curve [kg/s]."""
+    tau = np.maximum(t - fire_s, 0.0) / params.inflator_time_constant_s
+    k = params.inflator_shape
+    shape = tau ** (k - 1.0) * np.exp(-tau) / (math.gamma(k) * params.inflator_time_constant_s)
+    return params.inflator_gas_mass_kg * np.where(t > fire_s, shape, 0.0)
+
+
 def original_inputs(params: OriginalInputs, *, dt_s: float = 1e-4, end_time_s: float = 0.3) -> InputSchedule:
     """The conventional airbag's schedules (thesis figure 1.3a-b) as a table.
 
     phi_in follows the gamma-shaped tank-test curve of
-    :class:`~active_airbag.crash.parameters.OriginalInputs`, A_v steps to the
+    :class:`~active_airbag.crash.parameters.OriginalInputs` (with a second
+    stage, its share of the gas on the same curve, delayed), A_v steps to the
     vent area at the vent-opening time.
     """
     t = np.arange(0.0, end_time_s + 0.5 * dt_s, dt_s)
-    tau = np.maximum(t - params.inflator_fire_time_s, 0.0) / params.inflator_time_constant_s
-    k = params.inflator_shape
-    shape = tau ** (k - 1.0) * np.exp(-tau) / (math.gamma(k) * params.inflator_time_constant_s)
-    phi = params.inflator_gas_mass_kg * np.where(t > params.inflator_fire_time_s, shape, 0.0)
+    share = params.inflator_stage2_share
+    phi = (1.0 - share) * _stage(params, t, params.inflator_fire_time_s)
+    if share > 0.0:
+        phi = phi + share * _stage(params, t, params.inflator_fire_time_s + params.inflator_stage2_delay_s)
     vent = np.where(t >= params.vent_open_time_s - 1e-12, params.vent_area_m2, 0.0)
     return InputSchedule(time_s=t, inflator_kg_per_s=phi, vent_area_m2=vent, interpolation="hold")
 

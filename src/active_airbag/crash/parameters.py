@@ -285,6 +285,13 @@ class OriginalInputs:
     phi(t) = M (t'/theta)^(k-1) exp(-t'/theta) / (Gamma(k) theta), t' = t - t_fire:
     a fast rise after ignition and a tail that is about zero by 35 ms. The
     vent of ``vent_area_m2`` opens when the unfolding bag uncovers it.
+
+    A dual-stage inflator (``inflator_stage2_share`` > 0) holds that share of
+    M in a second charge of the same shape, fired ``inflator_stage2_delay_s``
+    after the first: a restraint controller fires it at once for a severe
+    crash and late (or, in effect, not within the crash: a delay of 100 ms
+    or more) for a mild one or a small occupant. The default is the thesis's
+    single-stage inflator.
     """
 
     inflator_fire_time_s: float = bounded(0.006, doc="inflator ignition [s] (thesis: 6 ms)")
@@ -293,6 +300,8 @@ class OriginalInputs:
     inflator_shape: float = bounded(2.0, low=1.0, high=10.0, doc="k of the shape [-]")
     vent_area_m2: float = bounded(1.73e-3, doc="vent area [m^2] (thesis: 1.73e-3)")
     vent_open_time_s: float = bounded(0.0245, doc="vent uncovered [s] (thesis: 24.5 ms)")
+    inflator_stage2_share: float = bounded(0.0, high=1.0, high_open=True, doc="gas in the second stage [-]")
+    inflator_stage2_delay_s: float = bounded(0.0, high=1.0, doc="second stage after the first [s]")
 
     def __post_init__(self) -> None:
         validate(self, "inputs")
