@@ -222,3 +222,20 @@ def test_airbag_faults_runs_a_campaign_through_the_study_runner(tmp_path, capsys
     assert (out / "baseline" / "results.parquet").is_dir()
     assert main([*argv, "--workers", "0", "--out", str(out), "--resume", "--json"]) == 0  # nothing new to run
     assert json.loads(capsys.readouterr().out) == cases
+
+
+def test_a_fault_needs_the_toolkits_compiled_loop():
+    from active_airbag.plant import Measurement
+
+    class Own:
+        def reset(self, *, dt_s, original):
+            self.original = original
+
+        def command(self, measurement: Measurement):
+            return 0.0, A0
+
+    base = get_scenario("thesis-baseline")
+    model = CrashModel(dataclasses.replace(base, fault=FaultParams(kind="sensor_bias", magnitude=50.0)))
+    with pytest.raises(ParameterError, match="fault.kind = 'sensor_bias': faults act in the toolkit's compiled loops"):
+        model.simulate(controller=Own())
+    assert summarize(model.simulate()).hic36 == pytest.approx(summarize(CrashModel(base).simulate()).hic36)

@@ -12,17 +12,25 @@ runs with the crash model's own compiled right-hand side, in the same order
 of operations as the Python loop:
 
 1. at instant k the measurement is the model's output evaluated with the
-   inputs held over the period before, plus the sensor noise;
-2. inside the control window [t_c, t_e) the strategy computes the command
-   from e = r(t_k) - measurement and the actuators
-   (:mod:`active_airbag.crash.actuators`) turn it into the inputs that reach
-   the bag; outside it the original inputs run;
-3. the command is held over the next period (RK4, the scenario's substeps).
+   inputs held over the period before, plus the sensor noise, through the
+   scenario's head sensor fault (:mod:`active_airbag.crash.sensors`); where
+   the loop estimates (estimated feedback or a monitor), the estimator is
+   updated with the car's signals at k (:mod:`active_airbag.estimation`);
+2. inside the control window [t_c, t_e) the monitor checks the signals and
+   actuators and may step down to a fallback
+   (:mod:`active_airbag.controllers.monitor`), the strategy computes the
+   command from e = r(t_k) - the signal fed back (the head sensor or the
+   estimate), and the actuators (:mod:`active_airbag.crash.actuators`) turn
+   it into the inputs that reach the bag; outside it the original inputs
+   run; an actuator fault then changes what reaches the bag;
+3. the command is held over the next period (RK4, the scenario's substeps),
+   and the estimator predicts over it with the inputs it expects.
 
 The compiled loop and the Python loop give the same run (tested to 1e-9 for
-every mode); the Python :class:`~active_airbag.plant.Controller` protocol
-stays for controllers of one's own, run by
-:func:`~active_airbag.plant.simulate_stepwise`.
+every mode, on the head sensor without faults: estimated feedback, faults and
+the monitor run in the compiled loop only); the Python
+:class:`~active_airbag.plant.Controller` protocol stays for controllers of
+one's own, run by :func:`~active_airbag.plant.simulate_stepwise`.
 """
 
 from __future__ import annotations

@@ -279,7 +279,10 @@ class CrashModel:
         SimulationDivergedError
             If a state becomes NaN or leaves its physical range.
         ParameterError
-            If a controller commands a negative or non-finite input.
+            If a controller commands a negative or non-finite input, or the
+            scenario has a fault and the controller is not one of the
+            toolkit's compiled loops. (The conventional airbag, run without a
+            controller, is not touched by the faults of the active system.)
         """
         sched = self.original_inputs() if inputs is None else inputs
         t = self.instants(end_time_s)
@@ -316,6 +319,11 @@ class CrashModel:
             controller.record(log)
             return result
         else:
+            if self.scenario.fault.kind != "none":
+                raise ParameterError(
+                    f"fault.kind = {self.scenario.fault.kind!r}: faults act in the toolkit's compiled loops "
+                    "(SingleInputLoop, DualInputLoop), not under a controller of one's own"
+                )
             return simulate_stepwise(
                 self, sched, controller=controller, options=RunOptions(end_time_s=end_time_s, seed=seed)
             )
