@@ -236,6 +236,8 @@ def test_a_fault_needs_the_toolkits_compiled_loop():
 
     base = get_scenario("thesis-baseline")
     model = CrashModel(dataclasses.replace(base, fault=FaultParams(kind="sensor_bias", magnitude=50.0)))
-    with pytest.raises(ParameterError, match="fault.kind = 'sensor_bias': faults act in the toolkit's compiled loops"):
+    with pytest.raises(
+        ParameterError, match=r"fault\.kind = 'sensor_bias': faults act in the toolkit's compiled loops"
+    ):
         model.simulate(controller=Own())
     assert summarize(model.simulate()).hic36 == pytest.approx(summarize(CrashModel(base).simulate()).hic36)

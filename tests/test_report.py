@@ -29,6 +29,9 @@ def test_summary_has_the_keys(report):
     assert set(data["reference"]) >= {"plateau_mps2", "hic36"}
     assert len(data["models"]["inflator"]) == 5 and len(data["models"]["vent"]) == 5
     assert {"k", "f_i_hz", "margins", "unmet"} <= set(data["controllers"]["vent"])
+    est = data["estimated_feedback"]  # output switching on the estimate from the car's signals (issue 14)
+    assert abs(est["hic36_estimated"] / est["hic36_head_sensor"] - 1.0) < 0.15 and not est["wheel_contact"]
+    assert 0.0 < est["estimate_error_rms_mps2"] < est["estimate_error_peak_mps2"]
     for name in data["timeseries"].values():
         header = (out / name).read_text().splitlines()[0].split(",")
         assert header[:2] == ["t_s", "head_accel_mps2"]

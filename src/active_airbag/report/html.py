@@ -8,6 +8,8 @@ import math
 from collections.abc import Mapping
 from pathlib import Path
 
+from ..constants import GRAVITY_MPS2
+
 __all__ = ["render_report"]
 
 _STYLE = """
@@ -83,7 +85,38 @@ def _actuator_section(summary: Mapping[str, object], figs: Mapping[str, Path]) -
         f"kept down to a vent bandwidth of {least_bw if least_bw is not None else '-'} Hz and a vent rate of "
         f"{least_rate if least_rate is not None else '-'} m<sup>2</sup>/s; below them the benefit is lost.</p>",
         _table(["varied", "value", "HIC36", "benefit kept", "closest [mm]"], rows),
-        _img(figs, "actuators", "Output switching's HIC36 against the vent's bandwidth and rate and the gas budget"),
+        _img(
+            figs,
+            "actuators",
+            "Output switching's HIC36 against the vent's bandwidth and rate, the gas budget and a staged inflator's "
+            "charges",
+        ),
+    ]
+
+
+def _estimated_section(summary: Mapping[str, object]) -> list[str]:
+    """Section 7: output switching on the head's deceleration estimated from the car's signals (embedded model)."""
+    est = summary.get("estimated_feedback")
+    if not isinstance(est, dict):
+        return []
+    g = GRAVITY_MPS2
+    return [
+        "<h2>7. Feedback from signals a car has</h2>",
+        "<p>No car measures the occupant's head. An extended Kalman filter on the crash model of the car's nominal "
+        "occupant estimates the head's deceleration from the vehicle acceleration, the bag pressure, the belt "
+        "force and the belt payout (docs/faults.md); output switching then feeds back the estimate instead of the "
+        "head sensor.</p>",
+        _table(
+            ["feedback", "HIC36", "estimate error RMS / peak (control window)"],
+            [
+                ["head sensor (thesis)", _num(est["hic36_head_sensor"]), "-"],
+                [
+                    "estimated",
+                    _num(est["hic36_estimated"]) + f" ({est['change_percent']:+.1f} %)",
+                    f"{est['estimate_error_rms_mps2'] / g:.2f} g / {est['estimate_error_peak_mps2'] / g:.2f} g",
+                ],
+            ],
+        ),
     ]
 
 
@@ -258,6 +291,7 @@ def render_report(summary: Mapping[str, object], figs: Mapping[str, Path]) -> st
         _img(figs, "strategy_output_switching", "Controller-output switching (thesis fig. 4.8)"),
         _img(figs, "dead_zone", "Dead-zone sweep: HIC, tracking and actuator overlap against d"),
         *_actuator_section(summary, figs),
+        *_estimated_section(summary),
         "</body></html>",
     ]
     return "\n".join(p for p in parts if p)

@@ -39,7 +39,7 @@ from ..plots import FigureJob, Margins, new_figure, plot_crash, render_figures, 
 from ..reference import ReferenceProfile
 from ..sysid.plots import FIGURE_NAMES as IDENTIFICATION_FIGURES
 from ..sysid.plots import identification_figure_jobs
-from ..workflow import THESIS_STAGES, run_thesis
+from ..workflow import THESIS_STAGES, ThesisRun, run_dual, run_thesis
 from .html import render_report
 from .kinematics import draw_kinematics
 
@@ -236,6 +236,22 @@ def _fig_actuators(study: ActuatorRequirements, path: Path) -> None:
     save_figure(fig, path)
 
 
+def _estimated_feedback(plant: CrashModel, run: ThesisRun, ref: ReferenceProfile) -> dict[str, object]:
+    """Output switching (its chosen dead zone) on the head's deceleration estimated from the car's signals."""
+    chosen = run.output_switching.strategy
+    loop = run_dual(plant, run.inflator, run.vent, ref, chosen, feedback="estimated").loop
+    head = run.output_switching.loop.summary.hic36
+    sup = loop.supervision
+    return {
+        "hic36_head_sensor": head,
+        "hic36_estimated": loop.summary.hic36,
+        "change_percent": 100.0 * (loop.summary.hic36 / head - 1.0),
+        "estimate_error_rms_mps2": sup.estimate_error_rms_mps2,
+        "estimate_error_peak_mps2": sup.estimate_error_peak_mps2,
+        "wheel_contact": loop.summary.wheel_contact,
+    }
+
+
 def reproduce(
     folder: str | Path,
     *,
@@ -346,7 +362,9 @@ def _reproduce(
         ),
     ]
     actuators = None
+    estimated: dict[str, object] | None = None
     if side_views and isinstance(plant, CrashModel):
+        estimated = _estimated_feedback(plant, run, ref)
         actuators = actuator_requirements(plant, infl.design.controller, vent.design.controller, ref)
         study = actuators
         jobs.append(FigureJob("actuators", lambda p: _fig_actuators(study, p)))
@@ -418,6 +436,8 @@ def _reproduce(
     }
     if actuators is not None:
         summary["actuators"] = actuators.to_json()
+    if estimated is not None:
+        summary["estimated_feedback"] = estimated
     summary["figures"] = sorted(figs)
     html = render_report(summary, figs)
     (out / "report.html").write_text(html, encoding="utf-8")
