@@ -253,3 +253,26 @@ def test_a_controlled_study_beats_the_conventional_airbag_at_the_envelopes_corne
     page = write_envelope_report(tmp_path / "out").read_text()
     assert "Worst scenario" in page and "why:" in page and "HIC36 above the conventional airbag's in 0" in page
     assert page.count("<img") == 2 + 7  # HIC36 per controlled group, then the conventional airbag's criteria
+
+
+def test_the_shipped_estimated_feedback_study_runs_on_the_estimate():
+    """envelope-estimated-v1: output switching on the estimate stays close to the head sensor's at the corners."""
+    import dataclasses
+
+    from active_airbag.controllers import LoopShapingController
+    from active_airbag.studies.rows import run_point
+    from active_airbag.studies.spec import RunPoint
+
+    spec = load_study("envelope-estimated-v1")
+    assert spec.run_count == 36 * 3 and spec.references == ("causal",)
+    designed = (  # what with_controllers designs on frontal-barrier, as in the test above
+        LoopShapingController(gain=-0.025841, integrator_hz=100.0),
+        LoopShapingController(gain=0.203876, integrator_hz=100.0),
+    )
+    spec = dataclasses.replace(spec, controllers=designed)
+    for occupant, seat in (("hiii-5f", "forward"), ("hiii-95m", "rear")):
+        values = (("occupant", occupant), ("seat", seat), ("impact_speed_kmh", 64.0), ("belted", True))
+        head, est = (run_point(spec, RunPoint(0, values, s, "causal")) for s in spec.strategies[1:])
+        assert est["feedback"] == "estimated" and head["feedback"] == "head"
+        assert abs(est["hic36"] / head["hic36"] - 1.0) < 0.15 and not est["wheel_contact"]
+        assert 0.0 < est["estimate_error_rms_mps2"] < 0.5 * 9.81 and est["detected"] is False

@@ -546,7 +546,7 @@ def study_from_dict(data: dict[str, Any], *, folder: Path, default_name: str) ->
     return spec
 
 
-BUILTIN_STUDIES = ("envelope-v1", "envelope-control-v1")
+BUILTIN_STUDIES = ("envelope-v1", "envelope-control-v1", "envelope-estimated-v1")
 """Study files shipped with the package (``airbag sweep envelope-v1``)."""
 
 
