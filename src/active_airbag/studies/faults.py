@@ -55,8 +55,8 @@ FAULT_MAGNITUDES: dict[str, tuple[tuple[float, float, float], str, float]] = {
     "sensor_stuck": ((0.002, 0.005, 0.020), "ms", 1e-3),
     "sensor_saturation": ((40 * G, 25 * G, 10 * G), "g", G),
     "vent_slow": ((3.0, 10.0, 30.0), "x slower", 1.0),
-    "vent_stuck_open": ((2.0, 5.0, 10.0), "x original area", 1.0),
-    "vent_stuck_closed": ((0.5, 0.25, 0.0), "x original area", 1.0),
+    "vent_stuck_open": ((2.0, 5.0, 10.0), "x A_v0", 1.0),
+    "vent_stuck_closed": ((0.5, 0.25, 0.0), "x A_v0", 1.0),
     "inflator_late": ((0.002, 0.005, 0.010), "ms", 1e-3),
     "inflator_weak": ((0.25, 0.5, 0.75), "share lost", 1.0),
 }
