@@ -285,6 +285,8 @@ CASES: dict[str, Case] = {
         "kind = 'sensor_tilt'",
         setup=lambda f: _scenario(f, '[fault]\nkind = "sensor_tilt"\n'),
     ),
+    "monitor-without-controller": Case(("simulate", "--monitor"), "--monitor needs --controller"),
+    "estimated-without-controller": Case(("simulate", "--feedback", "estimated"), "--feedback estimated needs"),
     "faults-unknown-kind": Case(("faults", "--kind", "sensor_tilt", "--workers", "0"), "--kind 'sensor_tilt'"),
     "faults-onset-outside": Case(("faults", "--onset-ms", "400"), "--onset-ms"),
     "faults-out-is-a-file": Case(

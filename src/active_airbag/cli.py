@@ -156,6 +156,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     model = _plant(args)
     if args.controller and args.inputs:
         raise InputFileError("--inputs and --controller exclude each other: a controller sets the inputs")
+    if not args.controller and (args.monitor or args.feedback != "head"):
+        flag = "--monitor" if args.monitor else f"--feedback {args.feedback}"
+        raise InputFileError(f"{flag} needs --controller: it is what a controlled loop feeds back or watches")
     inputs = load_inputs_csv(args.inputs, interpolation=args.interpolation) if args.inputs else None
     from .crashtest import ev5_files, isomme_files, write_ev5, write_isomme
 
