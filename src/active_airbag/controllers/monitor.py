@@ -25,8 +25,8 @@ each control period inside the control window:
    model expects for the commands apart by more than ``vent_mismatch_m2`` +
    ``vent_mismatch_share`` of it for ``persist_s`` (slow, jammed valves);
 6. *pressure*: the bag pressure and the estimator's prediction from the
-   commanded inflow (and the vent's measured position) apart by more than ``pressure_innovation_pa`` for
-   ``persist_s`` (a late or weak inflator, a jammed vent).
+   commanded inflow (and the vent's measured position) apart by more than
+   ``pressure_innovation_pa`` for ``persist_s`` (a late or weak inflator).
 
 What the loop does once a check trips, for the rest of the crash (each
 step down is kept; a later trip can only step further down):
@@ -37,15 +37,15 @@ step down is kept; a later trip can only step further down):
 * the pressure check (6) while the vent's position agrees: the inflator is
   blamed; it is switched off and the vent's controller goes on alone
   (``"vent-only"``);
-* the vent check (5): the vent is blamed; it is commanded the conventional
-  airbag's vent schedule and the inflator's controller goes on alone
-  (``"inflator-only"``: it adds gas only when the head decelerates less
-  than the reference, so a jammed-open or slow vent cannot let the head
-  through the bag);
+* the vent check (5): the vent is blamed; it is commanded wide open and the
+  inflator's controller goes on alone (``"inflator-only"``: it adds gas
+  only when the head decelerates less than the reference, so a jammed-open
+  or slow vent does not let the head through the bag unopposed);
 * both actuators blamed, a single-input loop whose only actuator failed, or
   the estimate fed back lost (the estimator's model left its physical
-  range, ``"estimator"``; also without a monitor): the controllers stop and the actuators are commanded the conventional
-  airbag's own schedule, its inflator and its vent (``"conventional"``).
+  range, ``"estimator"``; also without a monitor): the controllers stop and
+  the actuators are commanded the conventional airbag's own schedule, its
+  inflator and its vent (``"conventional"``).
 
 Falling back straight to the conventional schedule is not safe once the
 loop has acted: measured on the baseline, after output switching has added
@@ -54,9 +54,12 @@ gas at 35-40 ms, the conventional schedule from 40 ms gives HIC36 690-1150
 conventional one and vents it through the smaller vent; the steps above
 keep the healthy part of the loop working (docs/faults.md).
 
-The thresholds are set from the fault-free
-runs of the baseline and the envelope's corners (docs/faults.md: the largest
-fault-free residuals and their margin).
+The thresholds were checked on the fault-free runs of the baseline and the
+envelope's eight corners (causal reference), none of which trips: there the
+largest residual beyond 25 % of the estimate is 0.82 g (threshold 8 g) and
+the largest jump beyond the estimate's 3.2 g in one period (threshold 5 g,
+the tightest margin; a false alarm there costs little, since the loop then
+goes on with the estimate, within a few per cent of the head sensor's HIC36).
 """
 
 from __future__ import annotations
