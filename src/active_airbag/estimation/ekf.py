@@ -11,10 +11,11 @@ class and seat track) as the process model of an extended Kalman filter
 (Simon, *Optimal State Estimation*, 2006, ch. 13), once per control period:
 
 * predict: x^- = f(x, u, a_v) with the model's own RK4 step over the
-  period, the inputs that were commanded and the *measured* vehicle
-  acceleration (held one period late: the estimator interpolates between
-  the last two samples); P^- = F P F^T + Q, F = df/dx by forward
-  differences of that step;
+  period, the inflator flow the actuator model delivers for the commands
+  (no car measures it), the vent at its position sensor's reading and the
+  *measured* vehicle acceleration (one period late: the estimator
+  interpolates between the last two samples); P^- = F P F^T + Q, F = df/dx
+  by forward differences of that step;
 * update with z = (p_bag, F_belt, payout): K = P^- H^T (H P^- H^T + R)^-1,
   x = x^- + K (z - h(x^-)), P = (I - K H) P^- (I - K H)^T + K R K^T
   (Joseph form), H = dh/dx by forward differences of the model's outputs;
@@ -26,9 +27,12 @@ energy (c_p T_inflator q_m dt)^2 (``gas_process_kg_per_s``), the belt
 payout (q_a dt^2)^2. R holds the sensors' noise variances (with a floor
 so that a noise-free sensor is still a finite-gain update).
 
-The filter is compiled (:func:`ekf_predict`, :func:`ekf_update`) and runs
-inside the compiled closed loop; :func:`estimate_run` runs it over a
-recorded crash, for its error against the true head acceleration.
+The filter is compiled (:func:`ekf_predict`, :func:`ekf_update`; about
+40 ms a crash) and runs inside the compiled closed loop; :func:`estimate_run`
+runs it over a recorded crash, for its error against the true head
+acceleration. Where its state or covariance stops being finite (its model
+far from the crash that happens) the filter is *lost*: the update returns
+NaN and the loop stops using it (docs/faults.md).
 """
 
 from __future__ import annotations
