@@ -92,14 +92,12 @@ class Supervision:
         if self.feedback not in FEEDBACKS:
             raise ParameterError(f"feedback = {self.feedback!r}: must be one of {', '.join(FEEDBACKS)}")
 
-    def supervision(self) -> dict[str, object]:
-        """The keywords of :class:`~active_airbag.controllers.compiled.LoopProgram` this part sets."""
-        return {"feedback": self.feedback, "monitor": self.monitor, "estimator": self.estimator}
-
-    def record_supervision(self, log: ProgramLog) -> None:
-        """Keep what the compiled run's estimator and monitor logged."""
+    def record(self, log: ProgramLog) -> None:
+        """Keep the compiled run's logs: the control window's times and errors, the estimator's and monitor's."""
         self.detect_s, self.reason, self.fallback = log.detect_s, log.reason, log.fallback
         self.estimate_mps2 = log.estimate_mps2
+        self.log_time = log.time_s.tolist()
+        self.log_error = log.error_mps2.tolist()
 
     def check_stepwise(self) -> None:
         """Refuse a Python-loop run (a plant of one's own) of what only the compiled loop does."""
@@ -170,23 +168,12 @@ class SingleInputLoop(Supervision):
         """The loop for the compiled run (:class:`~active_airbag.plant.CompiledController`)."""
         from .compiled import MODE_INFLATOR, MODE_VENT, LoopProgram
 
-        return LoopProgram(
-            mode=MODE_INFLATOR if self.controls_inflator else MODE_VENT,
-            first=self.controller.vector(),
-            second=np.empty(0),
-            dead_zone_mps2=0.0,
-            vent_reference_m2=self.vent_reference_m2,
-            reference=self.reference,
-            actuators=self.actuation.vector,
-            actuator_params=self.actuators,
-            **self.supervision(),  # type: ignore[arg-type]
-        )
+        mode = MODE_INFLATOR if self.controls_inflator else MODE_VENT
+        return LoopProgram.of(self, mode=mode, first=self.controller.vector(), second=np.empty(0), dead_zone_mps2=0.0)
 
     def record(self, log: ProgramLog) -> None:
         """The logs of a compiled run, as :meth:`control_output` keeps them."""
-        self.record_supervision(log)
-        self.log_time = log.time_s.tolist()
-        self.log_error = log.error_mps2.tolist()
+        super().record(log)
         self.log_output = log.output.tolist()
 
     def command(self, measurement: Measurement) -> tuple[float, float]:

@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -151,6 +151,30 @@ def controller_step(p: np.ndarray, s: np.ndarray, error: float, watched: float) 
     return sat
 
 
+class _Actuation(Protocol):
+    @property
+    def vector(self) -> np.ndarray: ...
+
+
+class ToolkitLoop(Protocol):
+    """What :meth:`LoopProgram.of` reads of one of the toolkit's loops (single- and dual-input)."""
+
+    @property
+    def vent_reference_m2(self) -> float: ...
+    @property
+    def reference(self) -> ReferenceProfile: ...
+    @property
+    def actuators(self) -> ActuatorParams | None: ...
+    @property
+    def actuation(self) -> _Actuation: ...
+    @property
+    def feedback(self) -> str: ...
+    @property
+    def monitor(self) -> MonitorParams | None: ...
+    @property
+    def estimator(self) -> EstimatorSetup | None: ...
+
+
 @dataclass(frozen=True, eq=False)
 class LoopProgram:
     """A loop of the toolkit as numbers for :func:`run_program`.
@@ -204,6 +228,25 @@ class LoopProgram:
     def estimates(self) -> bool:
         """Whether the run needs the estimator (estimated feedback or a monitor)."""
         return self.feedback == "estimated" or self.monitor is not None
+
+    @classmethod
+    def of(
+        cls, loop: ToolkitLoop, *, mode: int, first: FloatArray, second: FloatArray, dead_zone_mps2: float
+    ) -> LoopProgram:
+        """The program of one of the toolkit's loops: its mode and controllers, the rest from the loop itself."""
+        return cls(
+            mode=mode,
+            first=first,
+            second=second,
+            dead_zone_mps2=dead_zone_mps2,
+            vent_reference_m2=loop.vent_reference_m2,
+            reference=loop.reference,
+            actuators=loop.actuation.vector,
+            actuator_params=loop.actuators,
+            feedback=loop.feedback,
+            monitor=loop.monitor,
+            estimator=loop.estimator,
+        )
 
 
 @dataclass(frozen=True, eq=False)

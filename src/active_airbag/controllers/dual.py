@@ -166,23 +166,17 @@ class DualInputLoop(Supervision):
 
         s = self.strategy
         mode = {Parallel: MODE_PARALLEL, ErrorSwitching: MODE_ERROR_SWITCHING, OutputSwitching: MODE_OUTPUT_SWITCHING}
-        return LoopProgram(
+        return LoopProgram.of(
+            self,
             mode=mode[type(s)],
             first=self.c_infl.vector(),
             second=self.c_vent.vector(),
             dead_zone_mps2=0.0 if isinstance(s, Parallel) else s.dead_zone_mps2,
-            vent_reference_m2=self.vent_reference_m2,
-            reference=self.reference,
-            actuators=self.actuation.vector,
-            actuator_params=self.actuators,
-            **self.supervision(),  # type: ignore[arg-type]
         )
 
     def record(self, log: ProgramLog) -> None:
         """The logs of a compiled run, as :meth:`command` keeps them."""
-        self.record_supervision(log)
-        self.log_time = log.time_s.tolist()
-        self.log_error = log.error_mps2.tolist()
+        super().record(log)
         self.log_active = log.active.tolist()
 
     def command(self, measurement: Measurement) -> tuple[float, float]:
