@@ -14,7 +14,7 @@ import math
 import os
 import sys
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
@@ -687,17 +687,6 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
-def _onset_ms(text: str) -> float:
-    """``--onset-ms``: a fault onset in [0, 300) ms (checked against the crash by the scenario)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (math.isfinite(value) and 0.0 <= value < 300.0):
-        raise argparse.ArgumentTypeError(f"{text!r}: must be an onset in [0, 300) ms")
-    return value
-
-
 def _cmd_faults(args: argparse.Namespace) -> int:
     from .studies.faults import ONSETS_S, run_campaign
 
@@ -765,26 +754,31 @@ def _cmd_sweep_report(args: argparse.Namespace) -> int:
     return 0
 
 
-def _bandwidth_hz(text: str) -> float:
-    """``--bandwidth``: a finite frequency > 0 [Hz] (the Nyquist limit is checked by the design)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (math.isfinite(value) and value > 0.0):
-        raise argparse.ArgumentTypeError(f"{text!r}: must be a finite frequency > 0 [Hz]")
-    return value
+def _number(
+    what: str, low: float, high: float, *, low_open: bool = False, high_open: bool = False
+) -> Callable[[str], float]:
+    """An argparse type: a finite number in the range, else one line saying ``what`` it must be."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        above = value > low if low_open else value >= low
+        below = value < high if high_open else value <= high
+        if not (math.isfinite(value) and above and below):
+            raise argparse.ArgumentTypeError(f"{text!r}: must be {what}")
+        return value
+
+    return parse
 
 
-def _dead_zone_g(text: str) -> float:
-    """``--dead-zone-g``: a dead zone in [0, 20] g."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (math.isfinite(value) and 0.0 <= value <= 20.0):
-        raise argparse.ArgumentTypeError(f"{text!r}: must be a dead zone in [0, 20] g")
-    return value
+_bandwidth_hz = _number("a finite frequency > 0 [Hz]", 0.0, math.inf, low_open=True, high_open=True)
+"""``--bandwidth`` (the Nyquist limit is checked by the design)."""
+_dead_zone_g = _number("a dead zone in [0, 20] g", 0.0, 20.0)
+"""``--dead-zone-g``."""
+_onset_ms = _number("an onset in [0, 300) ms", 0.0, 300.0, high_open=True)
+"""``--onset-ms`` (checked against the crash by the scenario)."""
 
 
 def _output_options(parser: argparse.ArgumentParser) -> None:
