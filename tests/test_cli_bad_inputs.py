@@ -280,6 +280,11 @@ CASES: dict[str, Case] = {
         "fault.onset_s = 0.5: must be inside the crash",
         setup=lambda f: _scenario(f, '[fault]\nkind = "sensor_bias"\nmagnitude = 10.0\nonset_s = 0.5\n'),
     ),
+    "sensors-negative-noise": Case(
+        ("simulate", "--scenario", "s.toml"),
+        "pressure_noise_pa = -1.0",
+        setup=lambda f: _scenario(f, "[sensors]\npressure_noise_pa = -1.0\n"),
+    ),
     "fault-unknown-kind": Case(
         ("simulate", "--scenario", "s.toml"),
         "kind = 'sensor_tilt'",

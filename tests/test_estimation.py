@@ -89,3 +89,21 @@ def test_estimated_feedback_needs_the_compiled_loop(nominal):
         )
     with pytest.raises(ParameterError, match="feedback = 'camera'"):
         _loop(nominal, reference, feedback="camera")
+
+
+def test_the_filters_hand_written_algebra_is_numpys():
+    """The compiled update avoids numba's BLAS bindings (compile time): its pieces against numpy."""
+    from active_airbag.estimation.ekf import _inverse3, _sandwich
+
+    rng = np.random.default_rng(5)
+    a = rng.normal(size=(16, 16))
+    cov = rng.normal(size=(16, 16))
+    cov = cov @ cov.T
+    out = np.empty((16, 16))
+    _sandwich(a, cov, out)
+    np.testing.assert_allclose(out, a @ cov @ a.T, rtol=1e-12, atol=1e-9)
+    m = rng.normal(size=(3, 3)) + 3 * np.eye(3)
+    inv = np.empty((3, 3))
+    assert _inverse3(m, inv)
+    np.testing.assert_allclose(inv, np.linalg.inv(m), rtol=1e-12)
+    assert not _inverse3(np.ones((3, 3)), inv)  # singular: the filter is lost, not divided by zero

@@ -241,3 +241,12 @@ def test_a_fault_needs_the_toolkits_compiled_loop():
     ):
         model.simulate(controller=Own())
     assert summarize(model.simulate()).hic36 == pytest.approx(summarize(CrashModel(base).simulate()).hic36)
+
+
+def test_a_tripped_fault_free_monitor_is_reported_as_a_false_alarm():
+    from active_airbag.studies.faults import _false_alarms
+
+    row = {"fault": "none", "strategy": "output_switching_monitored", "detected": True, "monitor_reason": "jump"}
+    rows = [{**row, "t_detect_ms": 41.5}, {**row, "detected": False, "t_detect_ms": None}]
+    rows.append({**row, "fault": "sensor_bias", "t_detect_ms": 37.0})  # a real fault found: not an alarm
+    assert _false_alarms(rows, corners=False) == ["baseline: jump at 41.5 ms"]

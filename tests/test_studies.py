@@ -60,6 +60,11 @@ def test_axes_ranges_and_samples_expand(tmp_path):
         ("[sample]\nn = 3\n[sample.ranges]\nseat = [0, 1]\n", "a category cannot be sampled"),
         ('reference = "psychic"\n[axes]\nseat = ["mid"]\n', "reference = 'psychic': must be one or a list of causal"),
         ('dead_zone_g = -1\n[axes]\nseat = ["mid"]\n', "dead_zone_g = -1: must be a number in [0, 20] g"),
+        ('[axes]\nfault = [{kind = "sensor_tilt"}]\n', "kind = 'sensor_tilt': must be one of none"),
+        ('[axes]\nfault = [{kind = "sensor_bias", magnitude = "big"}]\n', "fault magnitude = 'big': must be a number"),
+        ("[axes]\nfault = [{magnitude = 1.0}]\n", "must be a table with kind"),
+        ('[axes]\nfault = [{kind = "vent_stuck_closed", magnitude = 2.0}]\n', "[0, 1] for vent_stuck_closed"),
+        ('[axes]\nfault = [{kind = "sensor_bias", onset_s = -0.1}]\n', "onset_s = -0.1"),
     ],
 )
 def test_bad_study_files_fail_before_any_run(tmp_path, body, message):

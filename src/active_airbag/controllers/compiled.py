@@ -274,6 +274,16 @@ def _state(vector: FloatArray) -> FloatArray:
     return np.zeros(_X0 + 2 * int(vector[_NX]) if vector.size else _X0)
 
 
+_NO_ESTIMATOR = EstimatorSetup(
+    params=np.zeros(1),
+    x0=np.zeros(dynamics.N_STATES),
+    q_diag=np.zeros(1),
+    r_diag=np.zeros(1),
+    p0_diag=np.zeros(dynamics.N_STATES),
+)
+"""What the compiled loop is handed when it does not estimate (it never reads it then)."""
+
+
 @compiled()
 def _strategy(
     mode: int,
@@ -496,7 +506,7 @@ def run_program(
     orig_phi, orig_vent = original.sample(t)
     ref = np.interp(t, program.reference.time_s, program.reference.accel_mps2)
     logs = np.empty(n), np.empty(n), np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64), np.empty(n)
-    est = program.estimator or estimator_setup(model, scenario.sensors)
+    est = program.estimator or (estimator_setup(model, scenario.sensors) if program.estimates else _NO_ESTIMATOR)
     valve = program.actuator_params or ActuatorParams()
     fault = fault_vector(
         scenario.fault,

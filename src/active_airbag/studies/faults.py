@@ -17,7 +17,6 @@ HIC36 is at most :data:`HIC_TOLERANCE` times the conventional airbag's.
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -25,11 +24,10 @@ from pathlib import Path
 from typing import Any
 
 from ..constants import GRAVITY_MPS2, MS_PER_S
-from ..crash.sensors import FAULT_KINDS, FaultParams
+from ..crash.sensors import FAULT_KINDS
 from ..errors import InputFileError, ParameterError
 from .execute import run_study
-from .rows import run_point
-from .spec import RunPoint, StudySpec, study_from_dict, with_controllers
+from .spec import StudySpec, study_from_dict
 from .store import read_results
 
 __all__ = [
@@ -40,7 +38,6 @@ __all__ = [
     "FaultCampaign",
     "FaultCase",
     "campaign_studies",
-    "false_alarms",
     "run_campaign",
 ]
 
@@ -94,7 +91,8 @@ def campaign_studies(
             raise ParameterError(f"--kind {kind!r}: must be one of {', '.join(FAULT_MAGNITUDES)}")
     if not onsets_s:
         raise ParameterError("--onset-ms: at least one onset")
-    faults = [_fault_table(k, m, t) for k in chosen for m in FAULT_MAGNITUDES[k][0] for t in onsets_s]
+    faults = [{"kind": "none"}]  # the fault-free loop of every scenario: its monitor must not trip (false alarms)
+    faults += [_fault_table(k, m, t) for k in chosen for m in FAULT_MAGNITUDES[k][0] for t in onsets_s]
     common = {"strategies": _STRATEGIES, "reference": "causal"}
     studies = {
         "baseline": {"name": "faults-baseline", "base": _BASELINE, **common, "axes": {"fault": faults}},
@@ -220,12 +218,23 @@ def _label(row: dict[str, Any], corners: bool) -> str:
     return f"{row['occupant']} {row['seat']} {row['impact_speed_kmh']:g} km/h"
 
 
+def _false_alarms(rows: list[dict[str, Any]], corners: bool) -> list[str]:
+    """Where the fault-free monitored loop tripped."""
+    return [
+        f"{_label(r, corners)}: {r['monitor_reason']} at {r['t_detect_ms']:.1f} ms"
+        for r in rows
+        if r["fault"] == "none" and r["strategy"] == "output_switching_monitored" and r["detected"]
+    ]
+
+
 def _cases(rows: list[dict[str, Any]], corners: bool) -> list[FaultCase]:
     bad = [r for r in rows if r["status"] != "ok"]
     if bad:
         raise ParameterError(f"fault campaign: {len(bad)} run(s) failed, the first: {bad[0]['error']}")
     groups: dict[tuple[Any, ...], dict[str, dict[str, Any]]] = {}
     for r in rows:
+        if r["fault"] == "none":
+            continue
         key = (_label(r, corners), r["fault"], r["fault_magnitude"], r["fault_onset_ms"])
         groups.setdefault(key, {})[r["strategy"]] = r
     out = []
@@ -255,22 +264,6 @@ def _cases(rows: list[dict[str, Any]], corners: bool) -> list[FaultCase]:
     return sorted(out, key=lambda c: (c.scenario != "baseline", c.scenario, order[c.fault], c.magnitude, c.onset_s))
 
 
-def false_alarms(studies: dict[str, StudySpec]) -> tuple[str, ...]:
-    """Where the fault-free monitored loop of a campaign's scenario trips (a false alarm); run in this process."""
-    alarms = []
-    for name, spec in studies.items():
-        spec = with_controllers(spec)
-        axes = [a for a in spec.axes if a.name != "fault"]
-        for combo in itertools.product(*(a.values for a in axes)):
-            values = (*zip([a.name for a in axes], combo, strict=True), ("fault", FaultParams()))
-            point = RunPoint(index=0, values=values, strategy="output_switching_monitored", reference="causal")
-            row = run_point(spec, point)
-            if row["status"] == "ok" and row["detected"]:
-                where = "baseline" if name == "baseline" else _label(row, True)
-                alarms.append(f"{where}: {row['monitor_reason']} at {row['t_detect_ms']:.1f} ms")
-    return tuple(alarms)
-
-
 def run_campaign(
     folder: str | Path,
     *,
@@ -284,8 +277,9 @@ def run_campaign(
 ) -> FaultCampaign:
     """Run the campaign into ``folder`` (``baseline/``, ``corners/``: study folders); its cases.
 
-    ``progress(name)`` gives each study's progress callback. The fault-free
-    monitored loop of every scenario also runs, to count false alarms.
+    ``progress(name)`` gives each study's progress callback. Every scenario
+    also runs without a fault (a ``none`` point of the ``fault`` axis), to
+    count the monitor's false alarms.
     """
     root = Path(folder)
     if root.is_symlink():
@@ -298,6 +292,7 @@ def run_campaign(
             raise InputFileError(f"--out {str(folder)!r} holds files that are not a fault campaign's ({foreign[0]})")
     studies = campaign_studies(kinds, onsets_s, corners=corners)
     cases: list[FaultCase] = []
+    alarms: list[str] = []
     for name, spec in studies.items():
         outcome = run_study(
             spec,
@@ -309,5 +304,7 @@ def run_campaign(
         )
         if outcome.interrupted:
             raise KeyboardInterrupt
-        cases += _cases(read_results(root / name).to_pylist(), name == "corners")
-    return FaultCampaign(cases=tuple(cases), false_alarms=false_alarms(studies))
+        rows = read_results(root / name).to_pylist()
+        cases += _cases(rows, name == "corners")
+        alarms += _false_alarms(rows, name == "corners")
+    return FaultCampaign(cases=tuple(cases), false_alarms=tuple(alarms))
