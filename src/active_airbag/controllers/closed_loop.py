@@ -84,6 +84,8 @@ class Supervision:
     detect_s: float = field(default=math.nan, init=False)
     reason: str = field(default="", init=False)
     fallback: str = field(default="", init=False)
+    emergency_vent_s: float = field(default=math.nan, init=False)
+    stop_guard_s: float = field(default=math.nan, init=False)
     estimate_mps2: FloatArray | None = field(default=None, init=False)
 
     def __post_init__(self) -> None:
@@ -95,6 +97,7 @@ class Supervision:
     def record(self, log: ProgramLog) -> None:
         """Keep the compiled run's logs: the control window's times and errors, the estimator's and monitor's."""
         self.detect_s, self.reason, self.fallback = log.detect_s, log.reason, log.fallback
+        self.emergency_vent_s, self.stop_guard_s = log.emergency_vent_s, log.stop_guard_s
         self.estimate_mps2 = log.estimate_mps2
         self.log_time = log.time_s.tolist()
         self.log_error = log.error_mps2.tolist()
@@ -220,6 +223,10 @@ class SupervisionOutcome:
         Which check tripped first (:data:`~active_airbag.controllers.monitor.MONITOR_REASONS`).
     fallback : str
         Where the loop ended (:data:`~active_airbag.controllers.monitor.FALLBACKS`; empty: no fallback).
+    emergency_vent_s : float
+        When the monitor fired the emergency vent [s] (NaN: never).
+    stop_guard_s : float
+        When the stop guard first tightened the reference [s] (NaN: never).
     """
 
     feedback: str = "head"
@@ -228,6 +235,8 @@ class SupervisionOutcome:
     detect_s: float = math.nan
     reason: str = ""
     fallback: str = ""
+    emergency_vent_s: float = math.nan
+    stop_guard_s: float = math.nan
 
     @classmethod
     def of(cls, loop: Supervision, simulation: SimulationResult, reference: ReferenceProfile) -> SupervisionOutcome:
@@ -247,6 +256,8 @@ class SupervisionOutcome:
             detect_s=loop.detect_s,
             reason=loop.reason,
             fallback=loop.fallback,
+            emergency_vent_s=loop.emergency_vent_s,
+            stop_guard_s=loop.stop_guard_s,
         )
 
     def to_json(self) -> dict[str, object]:
@@ -263,6 +274,8 @@ class SupervisionOutcome:
             "t_detect_s": num(self.detect_s),
             "monitor_reason": self.reason or None,
             "fallback": self.fallback or None,
+            "t_emergency_vent_s": num(self.emergency_vent_s),
+            "t_stop_guard_s": num(self.stop_guard_s),
         }
 
 

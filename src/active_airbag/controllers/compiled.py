@@ -44,7 +44,7 @@ from numpy.typing import NDArray
 
 from .._compile import compiled
 from ..crash import dynamics
-from ..crash.actuators import ActuatorParams, actuator_state, actuator_step
+from ..crash.actuators import ActuatorParams, actuator_state, actuator_step, emergency_vent_area
 from ..crash.layout import Output, State
 from ..crash.sensors import FAULT_STATE_SIZE, actuator_fault, fault_vector, sensor_fault
 from ..estimation.ekf import N_MEAS, EstimatorSetup, ekf_predict, ekf_update, estimator_setup, initial_covariance
@@ -57,10 +57,14 @@ from .monitor import (
     FALLBACKS,
     FIRST_ACTUATOR_CHECK,
     MONITOR_REASONS,
+    MONITOR_VECTOR_SIZE,
+    VENT_CHECK,
     MonitorParams,
     fallback_level,
     monitor_state,
     monitor_step,
+    safety_limits,
+    stop_bound,
 )
 
 if TYPE_CHECKING:
@@ -105,6 +109,7 @@ _INT, _LERR, _LWATCH, _LRAW, _LSAT, _X0 = range(6)
 NONE, INFLATOR, VENT = 0, 1, 2
 _HEAD = int(Output.HEAD_ACCEL)
 _PRESSURE, _BELT, _VEHICLE = int(Output.PRESSURE), int(Output.SHOULDER_BELT_FORCE), int(Output.VEHICLE_ACCEL)
+_DISTANCE, _HEAD_V = int(Output.HEAD_WHEEL_DISTANCE), int(Output.HEAD_V)
 _PAYOUT = int(State.BELT_PAYOUT)
 
 
@@ -268,6 +273,8 @@ class ProgramLog:
     detect_s: float
     reason: str
     fallback: str
+    emergency_vent_s: float = math.nan
+    stop_guard_s: float = math.nan
 
 
 def _state(vector: FloatArray) -> FloatArray:
@@ -382,7 +389,7 @@ def _run(
     log_active: np.ndarray,
     log_k: np.ndarray,
     log_estimate: np.ndarray,
-) -> tuple[int, int, int, int, int]:
+) -> tuple[int, int, int, int, int, int, int]:
     n = t.shape[0]
     work = np.empty((6, x0.shape[0]))
     y_work = np.empty(outputs.shape[1])
@@ -402,6 +409,9 @@ def _run(
     fault_state = np.zeros(FAULT_STATE_SIZE)
     mon_state = monitor_state()
     level, detect_k, reason, on_estimate = FALLBACK_NONE, -1, 0, False
+    fired_k, guard_k = -1, -1  # when the emergency vent was fired, the stop guard first acted (-1: not)
+    kin_v, kin_x, kin_d0 = 0.0, 0.0, math.nan  # the head's stroke from the signal fed back and the vehicle's accel
+    y_est = np.full(outputs.shape[1], np.nan)
     active = NONE
     m = 0
     for k in range(n):
@@ -413,7 +423,7 @@ def _run(
             z[0] = y_meas[_PRESSURE] + car_noise[k, 0]
             z[1] = y_meas[_BELT] + car_noise[k, 1]
             z[2] = x[_PAYOUT] + car_noise[k, 2]
-            estimate = ekf_update(tk, xe, cov, z, expected_phi, held_vent, ep, e_grid, e_table, er, innovation)
+            estimate = ekf_update(tk, xe, cov, z, expected_phi, held_vent, ep, e_grid, e_table, er, innovation, y_est)
             if not math.isfinite(estimate):  # the filter is lost: no estimate, no estimator checks from here on
                 estimating = False
         log_estimate[k] = estimate
@@ -424,15 +434,32 @@ def _run(
             if code > 0:
                 if detect_k < 0:
                     detect_k, reason = k, code
+                if code == VENT_CHECK and fired_k < 0 and held_vent < expected_vent:
+                    fired_k = k  # the valve stands more closed than commanded: the emergency vent opens
                 level = fallback_level(level, code)
-                on_estimate = on_estimate or code < FIRST_ACTUATOR_CHECK
+                if code < FIRST_ACTUATOR_CHECK and not on_estimate:  # the sensor's stroke is no longer trusted
+                    on_estimate = True
+                    kin_v, kin_x = y_est[_HEAD_V], kin_d0 - y_est[_DISTANCE]
         signal = estimate if feedback == 1 or on_estimate else reading
+        vehicle_meas = y_meas[_VEHICLE] + car_noise[k, 3]
+        if k == 0:
+            kin_d0 = y_meas[_DISTANCE]  # at rest: known from the seat track and the occupant class
         if not math.isfinite(signal) and level != FALLBACK_CONVENTIONAL:  # the estimate fed back is lost
             if detect_k < 0:
                 detect_k, reason = k, ESTIMATOR_LOST
             level = FALLBACK_CONVENTIONAL
         if t_start <= tk < t_end:
-            e = ref[k] - signal
+            r, guarded, cap = ref[k], False, math.inf
+            if monitoring:
+                cap, stop = safety_limits(mon, level)
+                if level == FALLBACK_VENT_ONLY and not on_estimate:  # the estimator's gas model is wrong now
+                    bound = stop_bound(kin_d0 - kin_x - stop, kin_v)
+                else:
+                    bound = stop_bound(y_est[_DISTANCE] - stop, y_est[_HEAD_V])
+                if stop > 0.0 and bound < r:  # the head would not stop in the space left: decelerate it harder
+                    r, guarded = bound, True
+                    guard_k = k if guard_k < 0 else guard_k
+            e = r - signal
             now_mode = mode
             ca, sa, cb, sb = c1, s1, c2, s2
             if level == FALLBACK_VENT_ONLY:  # the inflator failed: the vent's controller alone, no more gas
@@ -451,6 +478,10 @@ def _run(
                     u_phi = 0.0
                 elif level == FALLBACK_INFLATOR_ONLY and mode != MODE_INFLATOR:
                     u_vent = c2[_UMAX] * vent_ref  # the failed vent commanded wide open: the inflator shapes the bag
+                if not guarded and y_meas[_PRESSURE] + car_noise[k, 0] - p[dynamics.PAMB] > cap:
+                    u_phi = 0.0  # gas a failed vent could not let out again
+                if level == FALLBACK_INFLATOR_ONLY and not y_est[_HEAD_V] > 0.0:
+                    u_phi = 0.0  # the head moves away (or the estimate is lost): gas would only push it back
             u_phi, u_vent = actuator_step(act, act_state, u_phi, u_vent, orig_phi[k], orig_vent[k], dt)
             log_error[m] = e
             log_output[m] = u_out
@@ -460,7 +491,13 @@ def _run(
         else:
             u_phi, u_vent = orig_phi[k], orig_vent[k]
         expected_phi, expected_vent = u_phi, u_vent
+        a_rel = signal - vehicle_meas
+        if math.isfinite(a_rel):
+            kin_x += kin_v * dt + 0.5 * a_rel * dt * dt
+            kin_v += a_rel * dt
         u_phi, u_vent = actuator_fault(fault, fault_state, tk, u_phi, u_vent)
+        if fired_k >= 0:
+            u_vent += emergency_vent_area(act, (k - fired_k) * dt)
         phi[k] = u_phi
         vent[k] = u_vent
         held_phi, held_vent = u_phi, u_vent
@@ -473,8 +510,8 @@ def _run(
         states[k + 1, :] = x
         bad = dynamics.check_state(x, limits)
         if bad >= 0:
-            return k + 1, bad, m, detect_k, reason * 8 + level
-    return -1, -1, m, detect_k, reason * 8 + level
+            return k + 1, bad, m, detect_k, reason * 8 + level, fired_k, guard_k
+    return -1, -1, m, detect_k, reason * 8 + level, fired_k, guard_k
 
 
 def run_program(
@@ -515,8 +552,8 @@ def run_program(
         rate_m2_per_s=valve.vent_rate_m2_per_s,
         dt_s=sim.control_dt_s,
     )
-    monitor = program.monitor.vector(sim.control_dt_s) if program.monitor is not None else np.zeros(9)
-    step, bad, m, detect_k, reason = _run(
+    monitor = program.monitor.vector(sim.control_dt_s) if program.monitor is not None else np.zeros(MONITOR_VECTOR_SIZE)
+    step, bad, m, detect_k, reason, fired_k, guard_k = _run(
         t,
         sim.control_dt_s,
         initial_state(scenario),
@@ -568,6 +605,8 @@ def run_program(
         detect_s=float(t[detect_k]) if detect_k >= 0 else math.nan,
         reason=MONITOR_REASONS[reason // 8],
         fallback=FALLBACKS[reason % 8],
+        emergency_vent_s=float(t[fired_k]) if fired_k >= 0 else math.nan,
+        stop_guard_s=float(t[guard_k]) if guard_k >= 0 else math.nan,
     )
     result = SimulationResult(
         time_s=t,

@@ -11,7 +11,9 @@ each control period inside the control window:
    connector fault jumps; the head itself can also change its
    deceleration by tens of g within 0.1 ms when a contact engages, as the
    5th female's head does at 96 ms at 64 km/h, but then the estimate jumps
-   with it);
+   with it); while the estimator disagrees with the bag pressure (check 6)
+   its change is not trusted and the sensor's own change is judged (an
+   inflator fault makes the estimate jump, not the head);
 3. *stuck*: the head sensor repeating its value exactly for ``stuck_s``
    while the estimate moves by more than 1 g (a live accelerometer never
    repeats a reading bit for bit);
@@ -39,8 +41,13 @@ step down is kept; a later trip can only step further down):
   (``"vent-only"``);
 * the vent check (5): the vent is blamed; it is commanded wide open and the
   inflator's controller goes on alone (``"inflator-only"``: it adds gas
-  only when the head decelerates less than the reference, so a jammed-open
-  or slow vent does not let the head through the bag unopposed);
+  only when the head decelerates less than the reference and still closes
+  on the wheel, so a jammed-open or slow vent does not let the head through
+  the bag unopposed, and no gas pushes a rebounding head back); where the
+  valve stands more closed than commanded (jammed shut, or too slow to
+  open) the monitor also fires the bag's one-shot emergency vent
+  (:mod:`active_airbag.crash.actuators`), the only way left to let out gas
+  the loop put in;
 * both actuators blamed, a single-input loop whose only actuator failed, or
   the estimate fed back lost (the estimator's model left its physical
   range, ``"estimator"``; also without a monitor): the controllers stop and
@@ -54,16 +61,42 @@ gas at 35-40 ms, the conventional schedule from 40 ms gives HIC36 690-1150
 conventional one and vents it through the smaller vent; the steps above
 keep the healthy part of the loop working (docs/faults.md).
 
+A monitored loop also keeps two limits at every level, so that a fault
+that strikes later finds the bag in a state it can recover from:
+
+* *pressure cap*: the inflator adds no gas while the bag's measured gauge
+  pressure is above ``max_pressure_pa`` (``fallback_max_pressure_pa`` once
+  the vent is blamed). Without it the loop pre-inflates a bag that the
+  head reaches late (rear seat, 40 km/h) to 144 kPa at 44 ms and relies on
+  the vent to let that out; a vent that jams then leaves the head on a
+  hard bag (HIC36 780 against the conventional 239);
+* *stop guard*: where the head, at its closing speed v and the space s
+  left before ``stop_margin_m`` from the wheel, would not stop at the
+  deceleration the reference asks for, the reference is tightened to
+  -v^2 / (2 s) (:func:`stop_bound`), and the loop's controllers then add
+  gas or close the vent. s and v come from the estimator (its model of
+  the car's occupant, corrected by the belt and the bag pressure); once
+  the inflator is blamed, whose flow that model then mispredicts, from
+  the head sensor's acceleration less the vehicle's, integrated twice
+  from the distance at rest. Without it a 95th percentile male at
+  64 km/h, whom even the conventional airbag stops 11 mm from the wheel,
+  strikes it after any fault that softens the bag.
+
 The thresholds were checked on the fault-free runs of the baseline and the
 envelope's eight corners (causal reference), none of which trips: there the
 largest residual beyond 25 % of the estimate is 0.82 g (threshold 8 g) and
 the largest jump beyond the estimate's 3.2 g in one period (threshold 5 g,
 the tightest margin; a false alarm there costs little, since the loop then
 goes on with the estimate, within a few per cent of the head sensor's HIC36).
+The limits' values (45 kPa, 40 kPa, 10 mm, and the emergency vent's area)
+were chosen on the fault campaign (:mod:`active_airbag.studies.faults`) and
+then checked on cases it does not hold (other onsets, magnitudes and
+occupant, seat and speed combinations; docs/faults.md).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,10 +115,14 @@ __all__ = [
     "FALLBACK_VENT_ONLY",
     "FIRST_ACTUATOR_CHECK",
     "MONITOR_REASONS",
+    "MONITOR_VECTOR_SIZE",
+    "VENT_CHECK",
     "MonitorParams",
     "fallback_level",
     "monitor_state",
     "monitor_step",
+    "safety_limits",
+    "stop_bound",
 ]
 
 MONITOR_REASONS = ("", "range", "jump", "stuck", "residual", "vent", "pressure", "estimator")
@@ -99,13 +136,16 @@ FALLBACKS = ("", "estimated", "vent-only", "inflator-only", "conventional")
 FALLBACK_NONE, FALLBACK_ESTIMATED, FALLBACK_VENT_ONLY, FALLBACK_INFLATOR_ONLY, FALLBACK_CONVENTIONAL = range(5)
 FIRST_ACTUATOR_CHECK = 5
 """Codes from here on blame an actuator (5 the vent, 6 the inflator); below, the head sensor."""
-_VENT_CHECK = 5
+VENT_CHECK = 5
+"""The code of the vent check."""
+_VENT_CHECK = VENT_CHECK
 
 # vector: [max accel, max jump per period, stuck periods, residual abs, residual share, persist periods,
-#          vent abs, vent share, pressure]
+#          vent abs, vent share, pressure, pressure cap, fallback pressure cap, strike guard]
 # state:  [last reading, have last, stuck count, estimate at stuck start, residual count, vent count, pressure count,
 #          last estimate]
-_AMAX, _JUMP, _NSTUCK, _RABS, _RREL, _NPERSIST, _VABS, _VREL, _PINN = range(9)
+_AMAX, _JUMP, _NSTUCK, _RABS, _RREL, _NPERSIST, _VABS, _VREL, _PINN, _PCAP, _PCAP_FB, _GUARD = range(12)
+MONITOR_VECTOR_SIZE = 12
 _LAST, _HAVE, _STUCKN, _STUCKE, _RESN, _VENTN, _PRESN, _LASTE = range(8)
 _ONE_G = G
 
@@ -131,6 +171,15 @@ class MonitorParams:
         Tolerated gap between the vent's position and the expected one [m^2], [-].
     pressure_innovation_pa : float
         Tolerated gap between the bag pressure and the estimator's prediction [Pa].
+    max_pressure_pa : float
+        The inflator adds no gas while the bag's measured gauge pressure is
+        above this [Pa]: gas that a valve failing later could not let out again.
+    fallback_max_pressure_pa : float
+        The same once the vent is blamed [Pa].
+    stop_margin_m : float
+        The head is to stop at least this far from the wheel [m]: where the
+        estimate says it would not at constant deceleration, the reference
+        is tightened (:func:`stop_bound`); 0 for no such guard.
     """
 
     max_accel_mps2: float = bounded(150.0 * G, low=0.0, low_open=True, doc="largest plausible head accel [m/s^2]")
@@ -142,6 +191,9 @@ class MonitorParams:
     vent_mismatch_m2: float = bounded(2.0e-4, low=0.0, doc="tolerated vent position gap [m^2]")
     vent_mismatch_share: float = bounded(0.2, low=0.0, doc="tolerated vent gap, share of the expected [-]")
     pressure_innovation_pa: float = bounded(8000.0, low=0.0, low_open=True, doc="tolerated pressure gap [Pa]")
+    max_pressure_pa: float = bounded(45000.0, low=0.0, doc="no more gas above this gauge pressure [Pa]")
+    fallback_max_pressure_pa: float = bounded(40000.0, low=0.0, doc="no more gas above this, vent failed [Pa]")
+    stop_margin_m: float = bounded(0.01, low=0.0, high=0.2, doc="where the head is to stop, from the wheel [m]")
 
     def __post_init__(self) -> None:
         validate(self, "monitor")
@@ -159,6 +211,9 @@ class MonitorParams:
                 self.vent_mismatch_m2,
                 self.vent_mismatch_share,
                 self.pressure_innovation_pa,
+                self.max_pressure_pa,
+                self.fallback_max_pressure_pa,
+                self.stop_margin_m,
             ]
         )
 
@@ -172,6 +227,30 @@ def fallback_level(level: int, code: int) -> int:
     if level in (FALLBACK_NONE, FALLBACK_ESTIMATED, blamed):
         return blamed
     return FALLBACK_CONVENTIONAL
+
+
+@compiled()
+def safety_limits(m: np.ndarray, level: int) -> tuple[float, float]:
+    """At fallback ``level``: the gauge pressure above which the inflator adds no gas [Pa], and the stop margin [m]."""
+    return (m[_PCAP_FB] if level == FALLBACK_INFLATOR_ONLY else m[_PCAP]), m[_GUARD]
+
+
+@compiled()
+def stop_bound(space_m: float, closing_mps: float) -> float:
+    """The head acceleration that stops it within ``space_m`` at ``closing_mps`` towards the wheel [m/s^2].
+
+    At constant deceleration the head, closing on the car-fixed wheel at v,
+    stops within s when it decelerates by v^2 / (2 s) relative to the car.
+    The bound takes that as its absolute acceleration (-v^2 / (2 s)): exact
+    once the car has stopped, when strikes happen (80-95 ms), and lenient
+    before, so that it does not override the reference while the vehicle's
+    own deceleration still carries the head. +inf (no bound) when the head
+    does not close on the wheel or the estimate is lost; a space at or
+    below 1 mm counts as 1 mm.
+    """
+    if not (closing_mps > 0.0 and math.isfinite(space_m)):
+        return math.inf
+    return -closing_mps * closing_mps / (2.0 * max(space_m, 1.0e-3))
 
 
 @compiled()
@@ -204,11 +283,13 @@ def monitor_step(
     or is itself fed back).
     """
     code = 0
+    consistent = abs(pressure_gap) <= m[_PINN]  # the estimator agrees with the car's signals: it may judge the sensor
     if sensor and abs(reading) > m[_AMAX]:
         code = 1
     if sensor and s[_HAVE] != 0.0:
         change = abs(reading - s[_LAST])
-        if abs((reading - s[_LAST]) - (estimate - s[_LASTE])) > m[_JUMP]:
+        expected_change = estimate - s[_LASTE] if consistent else 0.0
+        if abs((reading - s[_LAST]) - expected_change) > m[_JUMP]:
             code = 2
         if change == 0.0:
             if s[_STUCKN] == 0.0:
@@ -221,7 +302,6 @@ def monitor_step(
     s[_LAST] = reading
     s[_LASTE] = estimate
     s[_HAVE] = 1.0
-    consistent = abs(pressure_gap) <= m[_PINN]  # the estimator agrees with the car's signals: it may judge the sensor
     gap = sensor and consistent and abs(reading - estimate) > m[_RABS] + m[_RREL] * abs(estimate)
     if _persist(s, _RESN, gap, m[_NPERSIST]) and code == 0:
         code = 4

@@ -30,10 +30,23 @@ Per period dt, with the command u:
   the command exceeds the burning charges' flow by more than half a
   charge's. A staged inflator can add gas in steps but never take it back.
 
+An *emergency vent* (``emergency_vent_area_m2``; 0 for none) is a one-shot
+pyrotechnic vent beside the variable one, independent of its valve, as
+the single-shot active vents of today's adaptive airbags (a tether
+cutter releasing a vent flap). It is closed until the loop's monitor
+fires it (:mod:`active_airbag.controllers.monitor`: the valve found more
+closed than commanded); it then opens linearly over
+``emergency_vent_open_s`` and stays open (:func:`emergency_vent_area`).
+It works with ideal actuators too: it is the bag's own hardware, not the
+valve's dynamics.
+
 The defaults are stated assumptions, not a product's data sheet: a vent
 valve of about 100 Hz that strokes its full 10x area in 10 ms with 0.5 ms of
 dead time; an inflator stage with 1 ms lag, the 4 kg/s the loops allow, and
-30 g of gas, about the original inflator's charge (the baseline's 28.9 g).
+30 g of gas, about the original inflator's charge (the baseline's 28.9 g);
+an emergency vent of twice the original vent's area that opens in 2 ms
+(a pyrotechnic tether cutter acts within a millisecond; the flap's
+opening is assumed to take about as long again).
 """
 
 from __future__ import annotations
@@ -46,7 +59,14 @@ import numpy as np
 from .._compile import compiled
 from .._validation import bounded, validate
 
-__all__ = ["ActuatorParams", "actuated_step", "actuator_state", "actuator_step", "plant_actuators"]
+__all__ = [
+    "ActuatorParams",
+    "actuated_step",
+    "actuator_state",
+    "actuator_step",
+    "emergency_vent_area",
+    "plant_actuators",
+]
 
 MAX_DELAY_PERIODS = 100
 """Longest vent delay the actuator model holds, in control periods."""
@@ -55,10 +75,10 @@ MAX_STAGES = 8
 """Most charges a staged inflator holds."""
 
 # vector: [ideal, vent alpha, vent rate per period, delay periods, vent max, inflator alpha, inflator max, budget,
-#          stages, stage burn periods]
+#          stages, stage burn periods, emergency vent area, emergency vent opening time]
 # state:  [vent, inflator, gas used, started, buffer position, charges fired, burn periods left (MAX_STAGES),
 #          buffer (MAX_DELAY_PERIODS)]
-_IDEAL, _VA, _VR, _VD, _VMAX, _IA, _IMAX, _BUDGET, _STAGES, _BURN = range(10)
+_IDEAL, _VA, _VR, _VD, _VMAX, _IA, _IMAX, _BUDGET, _STAGES, _BURN, _EAREA, _EOPEN = range(12)
 _V, _I, _USED, _STARTED, _POS, _FIRED, _LEFT = range(7)
 _BUF = _LEFT + MAX_STAGES
 
@@ -81,6 +101,8 @@ class ActuatorParams:
         0 for a throttled inflator, else its number of charges (1-8).
     inflator_stage_burn_s : float
         How long one charge burns [s].
+    emergency_vent_area_m2, emergency_vent_open_s : float
+        The one-shot emergency vent's area [m^2] (0: none) and opening time [s].
     """
 
     ideal: bool = True
@@ -93,6 +115,8 @@ class ActuatorParams:
     inflator_budget_kg: float = bounded(0.03, low=0.0, doc="gas for the controlled phase [kg] (assumption)")
     inflator_stages: int = bounded(0, low=0, high=MAX_STAGES, integer=True, doc="0: throttled; else charges")
     inflator_stage_burn_s: float = bounded(0.005, low=0.0, low_open=True, high=0.05, doc="burn of a charge [s]")
+    emergency_vent_area_m2: float = bounded(0.00519, low=0.0, high=0.05, doc="one-shot emergency vent area [m^2]")
+    emergency_vent_open_s: float = bounded(0.002, low=0.0, high=0.02, doc="emergency vent opening time [s]")
 
     def __post_init__(self) -> None:
         validate(self, "actuators")
@@ -112,6 +136,8 @@ class ActuatorParams:
                 self.inflator_budget_kg,
                 float(self.inflator_stages),
                 float(max(round(self.inflator_stage_burn_s / dt_s), 1)),
+                self.emergency_vent_area_m2,
+                self.emergency_vent_open_s,
             ]
         )
 
@@ -156,6 +182,16 @@ def actuator_step(
     s[_I] = flow
     s[_USED] += flow * dt
     return flow, s[_V]
+
+
+@compiled()
+def emergency_vent_area(p: np.ndarray, since_s: float) -> float:
+    """The emergency vent's open area ``since_s`` seconds after it was fired [m^2] (module docstring)."""
+    if since_s < 0.0:
+        return 0.0
+    if since_s >= p[_EOPEN]:
+        return p[_EAREA]
+    return p[_EAREA] * since_s / p[_EOPEN]
 
 
 @compiled()

@@ -210,15 +210,16 @@ def ekf_update(
     table: np.ndarray,
     r_diag: np.ndarray,
     innovation: np.ndarray,
+    y: np.ndarray,
 ) -> float:
     """Correct ``x``/``cov`` in place with the measurements ``z`` at ``t``; the estimated head acceleration.
 
-    ``innovation`` gets z - h(x^-) (pressure [Pa], belt force [N], payout [m]). NaN (and a NaN
-    innovation) when the filter is lost: its state or covariance is no longer finite.
+    ``innovation`` gets z - h(x^-) (pressure [Pa], belt force [N], payout [m]), ``y`` the
+    model's outputs at the corrected state (:class:`~active_airbag.crash.layout.Output`). NaN
+    (and a NaN innovation) when the filter is lost: its state or covariance is no longer finite.
     """
     n = x.shape[0]
     dx = np.empty(n)
-    y = np.empty(dynamics.N_OUTPUTS)
     h0 = np.empty(N_MEAS)
     hi = np.empty(N_MEAS)
     dynamics.evaluate(t, x, phi, vent, p, grid, table, dx, y)
@@ -249,6 +250,7 @@ def ekf_update(
     s_inv = np.empty((N_MEAS, N_MEAS))
     if not (_inverse3(s_mat, s_inv) and np.all(np.isfinite(innovation))):
         innovation[:] = np.nan
+        y[:] = np.nan
         return np.nan  # the filter is lost (its model left the physical range): no estimate from here on
     gain = np.zeros((n, N_MEAS))
     for i in range(n):
@@ -334,10 +336,11 @@ def _estimate(
     grid = np.array([dt, dt])
     table = np.zeros(n + 2)
     innovation = np.empty(N_MEAS)
+    y_est = np.empty(dynamics.N_OUTPUTS)
     held_phi, held_vent = phi[0], vent[0]
     for k in range(n):
         table[k] = vehicle[k]
-        out[k] = ekf_update(t[k], x, cov, z[k], held_phi, held_vent, p, grid, table, r_diag, innovation)
+        out[k] = ekf_update(t[k], x, cov, z[k], held_phi, held_vent, p, grid, table, r_diag, innovation, y_est)
         held_phi, held_vent = phi[k], vent[k]
         if k < n - 1:
             ekf_predict(t[k], x, cov, dt, substeps, held_phi, held_vent, p, grid, table, q_diag)

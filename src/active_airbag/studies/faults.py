@@ -129,6 +129,9 @@ class FaultCase:
         NaN when not detected.
     reason, fallback : str
         The first check that tripped and where the loop ended.
+    t_emergency_vent_s, t_stop_guard_s : float
+        When the monitored loop fired the emergency vent and when its stop
+        guard first acted (NaN: never).
     hic36_conventional, hic36_controlled, hic36_fallback : float
     wheel_contact_controlled, wheel_contact_fallback : bool
     min_distance_fallback_m : float
@@ -143,6 +146,8 @@ class FaultCase:
     t_detect_s: float
     reason: str
     fallback: str
+    t_emergency_vent_s: float
+    t_stop_guard_s: float
     hic36_conventional: float
     hic36_controlled: float
     hic36_fallback: float
@@ -166,9 +171,11 @@ class FaultCase:
             "unit": unit,
             "onset_ms": round(self.onset_s * MS_PER_S, 6),
             "detected": self.detected,
-            "t_detect_ms": None if math.isnan(self.t_detect_s) else round(self.t_detect_s * MS_PER_S, 6),
+            "t_detect_ms": _ms(self.t_detect_s),
             "monitor_reason": self.reason or None,
             "fallback": self.fallback or None,
+            "t_emergency_vent_ms": _ms(self.t_emergency_vent_s),
+            "t_stop_guard_ms": _ms(self.t_stop_guard_s),
             "hic36_conventional": self.hic36_conventional,
             "hic36_controlled": self.hic36_controlled,
             "hic36_fallback": self.hic36_fallback,
@@ -212,6 +219,14 @@ class FaultCampaign:
         }
 
 
+def _ms(seconds: float) -> float | None:
+    return None if math.isnan(seconds) else round(seconds * MS_PER_S, 6)
+
+
+def _seconds(ms: float | None) -> float:
+    return math.nan if ms is None else float(ms) / MS_PER_S
+
+
 def _label(row: dict[str, Any], corners: bool) -> str:
     if not corners:
         return "baseline"
@@ -249,9 +264,11 @@ def _cases(rows: list[dict[str, Any]], corners: bool) -> list[FaultCase]:
                 magnitude=float(magnitude),
                 onset_s=float(onset_ms) / MS_PER_S,
                 detected=bool(mon["detected"]),
-                t_detect_s=math.nan if mon["t_detect_ms"] is None else float(mon["t_detect_ms"]) / MS_PER_S,
+                t_detect_s=_seconds(mon["t_detect_ms"]),
                 reason=mon["monitor_reason"] or "",
                 fallback=mon["fallback"] or "",
+                t_emergency_vent_s=_seconds(mon["t_emergency_vent_ms"]),
+                t_stop_guard_s=_seconds(mon["t_stop_guard_ms"]),
                 hic36_conventional=float(ctrl["conventional_hic36"]),
                 hic36_controlled=float(ctrl["hic36"]),
                 hic36_fallback=float(mon["hic36"]),

@@ -67,11 +67,14 @@ CONTROL_TYPES = {
     "t_detect_ms": "float",
     "monitor_reason": "string",
     "fallback": "string",
+    "t_emergency_vent_ms": "float",
+    "t_stop_guard_ms": "float",
 }
 """The figures of a controlled run's own (empty for the conventional airbag): the conventional airbag's HIC36
 on the same crash, the reference's perfect-tracking HIC36, its plateau and what limits it, the tracking; the
 scenario's fault (magnitude SI, onset), what the loop fed back, its estimate's error against the true head
-acceleration, and whether, when and why its monitor tripped and where it fell back
+acceleration, whether, when and why its monitor tripped and where it fell back, and when it fired the
+emergency vent and its stop guard first acted
 (:class:`~active_airbag.controllers.closed_loop.SupervisionOutcome`)."""
 
 
@@ -206,7 +209,9 @@ def _run_scenario(spec: StudySpec, point: RunPoint, scenario: Any, row: dict[str
         row["fault_onset_ms"] = scenario.fault.onset_s * 1e3
     sup = run.supervision.to_json()
     row.update({k: sup[k] for k in ("feedback", "estimate_error_rms_mps2", "estimate_error_peak_mps2", "detected")})
-    row["t_detect_ms"] = None if sup["t_detect_s"] is None else float(sup["t_detect_s"]) * 1e3  # type: ignore[arg-type]
+    for key in ("t_detect", "t_emergency_vent", "t_stop_guard"):
+        value = sup[f"{key}_s"]
+        row[f"{key}_ms"] = None if value is None else float(value) * 1e3  # type: ignore[arg-type]
     row["monitor_reason"], row["fallback"] = sup["monitor_reason"], sup["fallback"]
     return run.simulation
 
