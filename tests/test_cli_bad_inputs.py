@@ -275,6 +275,11 @@ CASES: dict[str, Case] = {
         "inflator_budget_kg = -0.01",
         setup=lambda f: _scenario(f, "[actuators]\ninflator_budget_kg = -0.01\n"),
     ),
+    "actuators-negative-emergency-vent": Case(
+        ("simulate", "--scenario", "s.toml"),
+        "emergency_vent_area_m2 = -0.001",
+        setup=lambda f: _scenario(f, "[actuators]\nemergency_vent_area_m2 = -0.001\n"),
+    ),
     "fault-onset-after-the-crash": Case(
         ("simulate", "--scenario", "s.toml"),
         "fault.onset_s = 0.5: must be inside the crash",

@@ -20,8 +20,10 @@ from active_airbag.controllers.monitor import (
     fallback_level,
     monitor_state,
     monitor_step,
+    stop_bound,
 )
 from active_airbag.crash import CrashModel
+from active_airbag.crash.actuators import ActuatorParams, emergency_vent_area
 from active_airbag.crash.sensors import (
     FAULT_KINDS,
     FAULT_STATE_SIZE,
@@ -34,6 +36,7 @@ from active_airbag.errors import ParameterError
 from active_airbag.evaluation import summarize
 from active_airbag.reference import design_reference
 from active_airbag.scenarios import get_scenario
+from active_airbag.studies.spec import apply_point
 
 G = 9.81
 DT = 1e-4
@@ -151,6 +154,36 @@ def test_stuck_needs_a_moving_estimate_and_residuals_must_persist():
     assert blocked[19] == 6
 
 
+def test_an_estimator_at_odds_with_the_pressure_does_not_judge_the_sensors_jumps():
+    steady = np.full(20, -200.0)
+    jumping = np.concatenate([np.full(10, -200.0), np.full(10, -800.0)])  # the estimate alone jumps 61 g
+    inconsistent = np.full(20, 2e4)  # 20 kPa from the estimator's prediction: its model is wrong (an inflator fault)
+    assert _monitor(steady, jumping)[10] == 2  # a consistent estimator's jump the sensor misses: a sensor fault
+    assert 2 not in _monitor(steady, jumping, pressure=inconsistent)
+    sensor_jumps = _monitor(jumping, steady, pressure=inconsistent)
+    assert sensor_jumps[10] == 2  # the sensor's own jump is still judged
+
+
+def test_the_stop_bound_is_the_constant_deceleration_stop():
+    assert stop_bound(0.05, 5.0) == pytest.approx(-(5.0**2) / (2 * 0.05))  # -250 m/s^2
+    assert stop_bound(-0.01, 2.0) == pytest.approx(-(2.0**2) / (2 * 1e-3))  # no space left counts as 1 mm
+    assert stop_bound(0.05, 0.0) == math.inf and stop_bound(0.05, -1.0) == math.inf  # not closing: no bound
+    assert stop_bound(math.nan, 5.0) == math.inf and stop_bound(0.05, math.nan) == math.inf  # estimate lost
+    # the bound stops the head exactly at the space: v^2 + 2 a s = 0
+    v, s = 7.3, 0.083
+    assert v**2 + 2 * stop_bound(s, v) * s == pytest.approx(0.0, abs=1e-12)
+
+
+def test_the_emergency_vent_opens_linearly_and_stays_open():
+    p = ActuatorParams(emergency_vent_area_m2=0.004, emergency_vent_open_s=0.002).vector(DT)
+    since = np.array([-1e-4, 0.0, 0.0005, 0.001, 0.002, 0.05])
+    got = [emergency_vent_area(p, t) for t in since]
+    assert got == pytest.approx([0.0, 0.0, 0.001, 0.002, 0.004, 0.004])
+    instant = ActuatorParams(emergency_vent_area_m2=0.004, emergency_vent_open_s=0.0).vector(DT)
+    assert emergency_vent_area(instant, 0.0) == 0.004
+    assert emergency_vent_area(ActuatorParams(emergency_vent_area_m2=0.0).vector(DT), 1.0) == 0.0
+
+
 def test_vent_mismatch_trips_after_persisting():
     vents, expected = np.full(30, 0.004), np.full(30, 0.01)
     codes = _monitor(np.zeros(30), np.zeros(30), vents=vents, expected=expected, sensor=False)
@@ -175,6 +208,7 @@ VENT = LoopShapingController(gain=0.211, integrator_hz=60.0, lowpass_hz=1000.0)
     [
         ("sensor_dropout", 0.02, "estimated"),
         ("vent_stuck_open", 10.0, "inflator-only"),
+        ("vent_stuck_closed", 0.0, "inflator-only"),
         ("inflator_late", 0.01, "vent-only"),
     ],
 )
@@ -193,6 +227,50 @@ def test_the_monitor_catches_the_fault_and_its_fallback_saves_the_crash(kind, ma
     assert loop.fallback == fallback and 0.037 <= loop.detect_s < 0.045
     assert not watched.wheel_contact and watched.hic36 <= 1.05 * summarize(conventional).hic36
     assert watched.hic36 <= unwatched.hic36 + 5.0
+    if kind == "vent_stuck_closed":  # jammed shut: the emergency vent lets the gas out
+        assert unwatched.hic36 > 1.05 * summarize(conventional).hic36
+        assert loop.detect_s <= loop.emergency_vent_s < loop.detect_s + 2 * DT
+    else:
+        assert math.isnan(loop.emergency_vent_s)  # a valve jammed open, or a healthy one: no need
+
+
+def _corner(occupant, seat, speed_kmh):
+    return apply_point(
+        get_scenario("frontal-barrier"), {"occupant": occupant, "seat": seat, "impact_speed_kmh": speed_kmh}
+    )
+
+
+def test_the_monitored_inflator_adds_no_gas_above_the_pressure_cap():
+    model = CrashModel(_corner("hiii-5f", "rear", 40))  # the head reaches the bag late: the loop pre-inflates it
+    reference = design_reference(model.simulate())
+    window = None
+    peaks = []
+    for monitor in (None, MonitorParams(max_pressure_pa=30e3, stop_margin_m=0.0)):
+        run = model.simulate(
+            controller=DualInputLoop(INFLATOR, VENT, OutputSwitching(2 * G), reference, A0, monitor=monitor)
+        )
+        window = (run.time_s >= reference.control_start_s) & (run.time_s < reference.end_s)
+        high = window & (run.gauge_pressure_pa > 32e3)  # 4 sigma of the pressure sensor above the cap
+        peaks.append((run.gauge_pressure_pa[window].max(), run.inflator_kg_per_s[high]))
+    (free_peak, free_flow), (capped_peak, capped_flow) = peaks
+    assert free_peak > 100e3 and free_flow.max() > 1.0  # unwatched: 146 kPa, gas added on top
+    assert capped_flow.size and np.all(capped_flow == 0.0) and capped_peak < 40e3
+
+
+def test_the_stop_guard_keeps_a_large_occupant_off_the_wheel():
+    model = CrashModel(_corner("hiii-95m", "rear", 64))  # the conventional airbag stops his face 11 mm short
+    conventional = model.simulate()
+    reference = design_reference(conventional)
+
+    def run(monitor):
+        loop = DualInputLoop(INFLATOR, VENT, OutputSwitching(2 * G), reference, A0, monitor=monitor)
+        return loop, summarize(model.simulate(controller=loop))
+
+    _, unguarded = run(MonitorParams(stop_margin_m=0.0))  # the pressure cap alone lets him through the bag
+    loop, guarded = run(MonitorParams())
+    assert unguarded.wheel_contact and not guarded.wheel_contact
+    assert guarded.min_head_wheel_distance_m > 0.0 and not math.isnan(loop.stop_guard_s)
+    assert guarded.hic36 <= 1.05 * summarize(conventional).hic36
 
 
 def test_airbag_faults_runs_a_campaign_through_the_study_runner(tmp_path, capsys):
