@@ -44,9 +44,13 @@ The defaults are stated assumptions, not a product's data sheet: a vent
 valve of about 100 Hz that strokes its full 10x area in 10 ms with 0.5 ms of
 dead time; an inflator stage with 1 ms lag, the 4 kg/s the loops allow, and
 30 g of gas, about the original inflator's charge (the baseline's 28.9 g);
-an emergency vent of twice the original vent's area that opens in 2 ms
-(a pyrotechnic tether cutter acts within a millisecond; the flap's
-opening is assumed to take about as long again).
+an emergency vent of three times the original vent's area (52 cm^2, a
+hole of 8 cm) that opens in 2 ms (a pyrotechnic tether cutter acts within
+a millisecond; the flap's opening is assumed to take about as long
+again). Its area was chosen on the fault campaign: twice the original
+area left a 5th female in the rear seat at 40 km/h, whose bag the loop had
+pre-inflated before the vent jammed shut, at 1.09x the conventional
+airbag's HIC36 (docs/faults.md).
 """
 
 from __future__ import annotations

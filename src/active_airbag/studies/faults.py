@@ -18,7 +18,7 @@ HIC36 is at most :data:`HIC_TOLERANCE` times the conventional airbag's.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -82,17 +82,30 @@ def _fault_table(kind: str, magnitude: float, onset_s: float) -> dict[str, Any]:
 
 
 def campaign_studies(
-    kinds: Sequence[str] | None = None, onsets_s: Sequence[float] = ONSETS_S, *, corners: bool = True
+    kinds: Sequence[str] | None = None,
+    onsets_s: Sequence[float] = ONSETS_S,
+    *,
+    corners: bool = True,
+    magnitudes: Mapping[str, Sequence[float]] | None = None,
+    corner_axes: Mapping[str, Sequence[Any]] | None = None,
 ) -> dict[str, StudySpec]:
-    """The campaign's studies by folder name (``baseline``, and ``corners`` unless ``corners`` is False)."""
+    """The campaign's studies by folder name (``baseline``, and ``corners`` unless ``corners`` is False).
+
+    ``magnitudes`` replaces some kinds' three magnitudes (SI) and
+    ``corner_axes`` the corners' ``occupant``, ``seat`` and
+    ``impact_speed_kmh`` axes (a full factorial of them): a check of the
+    monitor's limits on cases they were not chosen on
+    (``tools/fault_holdout.py``).
+    """
     chosen = list(FAULT_MAGNITUDES) if not kinds else list(kinds)
-    for kind in chosen:
+    for kind in [*chosen, *(magnitudes or {})]:
         if kind not in FAULT_MAGNITUDES:
             raise ParameterError(f"--kind {kind!r}: must be one of {', '.join(FAULT_MAGNITUDES)}")
     if not onsets_s:
         raise ParameterError("--onset-ms: at least one onset")
+    table = {k: tuple((magnitudes or {}).get(k, FAULT_MAGNITUDES[k][0])) for k in chosen}
     faults = [{"kind": "none"}]  # the fault-free loop of every scenario: its monitor must not trip (false alarms)
-    faults += [_fault_table(k, m, t) for k in chosen for m in FAULT_MAGNITUDES[k][0] for t in onsets_s]
+    faults += [_fault_table(k, m, t) for k in chosen for m in table[k] for t in onsets_s]
     common = {"strategies": _STRATEGIES, "reference": "causal"}
     studies = {
         "baseline": {"name": "faults-baseline", "base": _BASELINE, **common, "axes": {"fault": faults}},
@@ -106,6 +119,7 @@ def campaign_studies(
                 "occupant": sorted({c[0] for c in CORNERS}),
                 "seat": sorted({c[1] for c in CORNERS}),
                 "impact_speed_kmh": sorted({c[2] for c in CORNERS}),
+                **{k: list(v) for k, v in (corner_axes or {}).items()},
                 "fault": faults,
             },
         }
@@ -287,6 +301,8 @@ def run_campaign(
     kinds: Sequence[str] | None = None,
     onsets_s: Sequence[float] = ONSETS_S,
     corners: bool = True,
+    magnitudes: Mapping[str, Sequence[float]] | None = None,
+    corner_axes: Mapping[str, Sequence[Any]] | None = None,
     workers: int | None = None,
     scheduler: str | None = None,
     resume: bool = False,
@@ -296,7 +312,8 @@ def run_campaign(
 
     ``progress(name)`` gives each study's progress callback. Every scenario
     also runs without a fault (a ``none`` point of the ``fault`` axis), to
-    count the monitor's false alarms.
+    count the monitor's false alarms. ``magnitudes`` and ``corner_axes``: as
+    in :func:`campaign_studies`.
     """
     root = Path(folder)
     if root.is_symlink():
@@ -307,7 +324,7 @@ def run_campaign(
         foreign = sorted(p.name for p in root.iterdir() if p.name not in ("baseline", "corners", "faults.json"))
         if foreign:
             raise InputFileError(f"--out {str(folder)!r} holds files that are not a fault campaign's ({foreign[0]})")
-    studies = campaign_studies(kinds, onsets_s, corners=corners)
+    studies = campaign_studies(kinds, onsets_s, corners=corners, magnitudes=magnitudes, corner_axes=corner_axes)
     cases: list[FaultCase] = []
     alarms: list[str] = []
     for name, spec in studies.items():
