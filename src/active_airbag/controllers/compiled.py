@@ -17,12 +17,15 @@ of operations as the Python loop:
    the loop estimates (estimated feedback or a monitor), the estimator is
    updated with the car's signals at k (:mod:`active_airbag.estimation`);
 2. inside the control window [t_c, t_e) the monitor checks the signals and
-   actuators and may step down to a fallback
-   (:mod:`active_airbag.controllers.monitor`), the strategy computes the
+   actuators and may step down to a fallback or fire the emergency vent
+   (:mod:`active_airbag.controllers.monitor`); a monitored loop's stop
+   guard may tighten the reference r(t_k); the strategy computes the
    command from e = r(t_k) - the signal fed back (the head sensor or the
-   estimate), and the actuators (:mod:`active_airbag.crash.actuators`) turn
-   it into the inputs that reach the bag; outside it the original inputs
-   run; an actuator fault then changes what reaches the bag;
+   estimate), a monitored loop's pressure cap may hold back the inflator,
+   and the actuators (:mod:`active_airbag.crash.actuators`) turn it into
+   the inputs that reach the bag; outside it the original inputs run; an
+   actuator fault then changes what reaches the bag, and a fired emergency
+   vent adds its area;
 3. the command is held over the next period (RK4, the scenario's substeps),
    and the estimator predicts over it with the inputs it expects.
 

@@ -138,13 +138,13 @@ FIRST_ACTUATOR_CHECK = 5
 """Codes from here on blame an actuator (5 the vent, 6 the inflator); below, the head sensor."""
 VENT_CHECK = 5
 """The code of the vent check."""
-_VENT_CHECK = VENT_CHECK
+
 
 # vector: [max accel, max jump per period, stuck periods, residual abs, residual share, persist periods,
-#          vent abs, vent share, pressure, pressure cap, fallback pressure cap, strike guard]
+#          vent abs, vent share, pressure, pressure cap, fallback pressure cap, stop margin]
 # state:  [last reading, have last, stuck count, estimate at stuck start, residual count, vent count, pressure count,
 #          last estimate]
-_AMAX, _JUMP, _NSTUCK, _RABS, _RREL, _NPERSIST, _VABS, _VREL, _PINN, _PCAP, _PCAP_FB, _GUARD = range(12)
+_AMAX, _JUMP, _NSTUCK, _RABS, _RREL, _NPERSIST, _VABS, _VREL, _PINN, _PCAP, _PCAP_FB, _STOP = range(12)
 MONITOR_VECTOR_SIZE = 12
 _LAST, _HAVE, _STUCKN, _STUCKE, _RESN, _VENTN, _PRESN, _LASTE = range(8)
 _ONE_G = G
@@ -221,9 +221,9 @@ class MonitorParams:
 @compiled()
 def fallback_level(level: int, code: int) -> int:
     """The loop's fallback after check ``code`` trips at fallback ``level`` (module docstring)."""
-    if code < _VENT_CHECK:
+    if code < VENT_CHECK:
         return FALLBACK_ESTIMATED if level == FALLBACK_NONE else level
-    blamed = FALLBACK_INFLATOR_ONLY if code == _VENT_CHECK else FALLBACK_VENT_ONLY
+    blamed = FALLBACK_INFLATOR_ONLY if code == VENT_CHECK else FALLBACK_VENT_ONLY
     if level in (FALLBACK_NONE, FALLBACK_ESTIMATED, blamed):
         return blamed
     return FALLBACK_CONVENTIONAL
@@ -232,7 +232,7 @@ def fallback_level(level: int, code: int) -> int:
 @compiled()
 def safety_limits(m: np.ndarray, level: int) -> tuple[float, float]:
     """At fallback ``level``: the gauge pressure above which the inflator adds no gas [Pa], and the stop margin [m]."""
-    return (m[_PCAP_FB] if level == FALLBACK_INFLATOR_ONLY else m[_PCAP]), m[_GUARD]
+    return (m[_PCAP_FB] if level == FALLBACK_INFLATOR_ONLY else m[_PCAP]), m[_STOP]
 
 
 @compiled()
