@@ -18,6 +18,8 @@ from active_airbag.controllers.monitor import (
     FALLBACK_VENT_ONLY,
     MonitorParams,
     fallback_level,
+    gas_allowed,
+    guarded_reference,
     monitor_state,
     monitor_step,
     stop_bound,
@@ -174,6 +176,30 @@ def test_the_stop_bound_is_the_constant_deceleration_stop():
     assert v**2 + 2 * stop_bound(s, v) * s == pytest.approx(0.0, abs=1e-12)
 
 
+def test_the_stop_guard_tightens_the_reference_only_where_the_head_would_not_stop():
+    m = MonitorParams(stop_margin_m=0.01).vector(DT)
+    gentle = -10.0 * G
+    need = stop_bound(0.05 - 0.01, 6.0)  # 6 m/s with 50 mm left: -450 m/s^2 past the 10 mm margin
+    assert guarded_reference(m, FALLBACK_NONE, gentle, 0.05, 6.0, 0.2, 1.0) == (pytest.approx(need), True)
+    assert guarded_reference(m, FALLBACK_NONE, -60.0 * G, 0.05, 6.0, 0.2, 1.0) == (-60.0 * G, False)  # asks enough
+    # a blamed inflator: the head sensor's stroke counts, where the monitor still trusts it
+    assert guarded_reference(m, FALLBACK_VENT_ONLY, gentle, 0.05, 6.0, 0.2, 1.0) == (gentle, False)
+    assert guarded_reference(m, FALLBACK_VENT_ONLY, gentle, 0.05, 6.0, math.nan, math.nan)[1]
+    off = MonitorParams(stop_margin_m=0.0).vector(DT)
+    assert guarded_reference(off, FALLBACK_NONE, gentle, 0.0, 10.0, 0.0, 10.0) == (gentle, False)
+
+
+def test_gas_is_held_back_above_the_cap_and_for_a_rebounding_head_once_the_vent_failed():
+    m = MonitorParams(max_pressure_pa=45e3, fallback_max_pressure_pa=40e3).vector(DT)
+    assert gas_allowed(m, FALLBACK_NONE, 44e3, -1.0, False)  # the vent works: the rebound is its to shape
+    assert not gas_allowed(m, FALLBACK_NONE, 46e3, 3.0, False)
+    assert gas_allowed(m, FALLBACK_NONE, 46e3, 3.0, True)  # the stop guard overrides the cap
+    assert not gas_allowed(m, FALLBACK_INFLATOR_ONLY, 42e3, 3.0, False)  # the vent failed: the lower cap
+    assert gas_allowed(m, FALLBACK_INFLATOR_ONLY, 39e3, 3.0, False)
+    assert not gas_allowed(m, FALLBACK_INFLATOR_ONLY, 10e3, -0.5, False)  # the head moves away
+    assert not gas_allowed(m, FALLBACK_INFLATOR_ONLY, 10e3, math.nan, True)  # the estimate is lost
+
+
 def test_the_emergency_vent_opens_linearly_and_stays_open():
     p = ActuatorParams(emergency_vent_area_m2=0.004, emergency_vent_open_s=0.002).vector(DT)
     since = np.array([-1e-4, 0.0, 0.0005, 0.001, 0.002, 0.05])
@@ -328,3 +354,25 @@ def test_a_tripped_fault_free_monitor_is_reported_as_a_false_alarm():
     rows = [{**row, "t_detect_ms": 41.5}, {**row, "detected": False, "t_detect_ms": None}]
     rows.append({**row, "fault": "sensor_bias", "t_detect_ms": 37.0})  # a real fault found: not an alarm
     assert _false_alarms(rows, corners=False) == ["baseline: jump at 41.5 ms"]
+
+
+@pytest.mark.parametrize(
+    ("tool", "argv", "expect"),
+    [
+        ("fault_mismatch", ["--stop-margin-mm", "-5"], "stop_margin_m = -0.005"),
+        ("fault_mismatch", ["--stop-margin-mm", "ten"], "invalid float value"),
+        ("fault_holdout", ["{tmp}/a-file"], "is a file, not a folder"),
+    ],
+)
+def test_the_fault_tools_answer_bad_input_with_one_line(tool, argv, expect, tmp_path, monkeypatch, capsys):
+    import runpy
+    from pathlib import Path
+
+    (tmp_path / "a-file").write_text("the user's own")
+    script = Path(__file__).resolve().parents[1] / "tools" / f"{tool}.py"
+    monkeypatch.setattr("sys.argv", [str(script), *(a.format(tmp=tmp_path) for a in argv)])
+    with pytest.raises(SystemExit) as exit_:
+        runpy.run_path(str(script), run_name="__main__")
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert exit_.value.code == 2 and len(lines) == 1 and expect in lines[0], lines
+    assert (tmp_path / "a-file").read_text() == "the user's own"

@@ -15,8 +15,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
+from typing import NoReturn
 
 from active_airbag.constants import GRAVITY_MPS2 as G
+from active_airbag.errors import AirbagError
 from active_airbag.studies.faults import run_campaign
 
 MAGNITUDES = {
@@ -37,8 +40,13 @@ CORNER_AXES = {
 }
 
 
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:  # one line, exit 2, as the airbag command
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = _Parser(description=__doc__.splitlines()[0])
     parser.add_argument("out", help="a new folder for the two studies")
     parser.add_argument("--onset-ms", type=float, action="append", help="fault onsets [ms] (default 36 and 40)")
     parser.add_argument("--workers", type=int, default=2)
@@ -52,4 +60,8 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except AirbagError as exc:
+        print(f"fault_holdout: error: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None

@@ -14,12 +14,15 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import sys
+from typing import NoReturn
 
 from active_airbag.constants import GRAVITY_MPS2 as G
 from active_airbag.controllers.dual import DualInputLoop, OutputSwitching
 from active_airbag.controllers.monitor import MonitorParams
 from active_airbag.crash import CrashModel
 from active_airbag.crash.sensors import FaultParams
+from active_airbag.errors import AirbagError
 from active_airbag.estimation.ekf import estimator_setup
 from active_airbag.evaluation import summarize
 from active_airbag.reference import CausalReference, ReferenceDesign
@@ -38,8 +41,13 @@ FAULTS = [
 ONSET_S = 0.037
 
 
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:  # one line, exit 2, as the airbag command
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = _Parser(description=__doc__.splitlines()[0])
     parser.add_argument("--stop-margin-mm", type=float, default=MonitorParams().stop_margin_m * 1e3)
     monitor = MonitorParams(stop_margin_m=parser.parse_args().stop_margin_mm / 1e3)
     spec = with_controllers(campaign_studies(corners=False)["baseline"])  # the campaign's own design
@@ -88,4 +96,8 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except AirbagError as exc:
+        print(f"fault_mismatch: error: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None

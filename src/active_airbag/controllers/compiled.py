@@ -64,10 +64,10 @@ from .monitor import (
     VENT_CHECK,
     MonitorParams,
     fallback_level,
+    gas_allowed,
+    guarded_reference,
     monitor_state,
     monitor_step,
-    safety_limits,
-    stop_bound,
 )
 
 if TYPE_CHECKING:
@@ -413,7 +413,7 @@ def _run(
     mon_state = monitor_state()
     level, detect_k, reason, on_estimate = FALLBACK_NONE, -1, 0, False
     fired_k, guard_k = -1, -1  # when the emergency vent was fired, the stop guard first acted (-1: not)
-    kin_v, kin_x, kin_d0 = 0.0, 0.0, math.nan  # the head's stroke from the signal fed back and the vehicle's accel
+    kin_v, kin_x, kin_d0 = 0.0, 0.0, math.nan  # the head sensor's stroke: closing speed, travel, start distance
     y_est = np.full(outputs.shape[1], np.nan)
     active = NONE
     m = 0
@@ -440,11 +440,8 @@ def _run(
                 if code == VENT_CHECK and fired_k < 0 and held_vent < expected_vent:
                     fired_k = k  # the valve stands more closed than commanded: the emergency vent opens
                 level = fallback_level(level, code)
-                if code < FIRST_ACTUATOR_CHECK and not on_estimate:  # the sensor's stroke is no longer trusted
-                    on_estimate = True
-                    kin_v, kin_x = y_est[_HEAD_V], kin_d0 - y_est[_DISTANCE]
+                on_estimate = on_estimate or code < FIRST_ACTUATOR_CHECK
         signal = estimate if feedback == 1 or on_estimate else reading
-        vehicle_meas = y_meas[_VEHICLE] + car_noise[k, 3]
         if k == 0:
             kin_d0 = y_meas[_DISTANCE]  # at rest: known from the seat track and the occupant class
         if not math.isfinite(signal) and level != FALLBACK_CONVENTIONAL:  # the estimate fed back is lost
@@ -452,16 +449,12 @@ def _run(
                 detect_k, reason = k, ESTIMATOR_LOST
             level = FALLBACK_CONVENTIONAL
         if t_start <= tk < t_end:
-            r, guarded, cap = ref[k], False, math.inf
+            r, guarded = ref[k], False
             if monitoring:
-                cap, stop = safety_limits(mon, level)
-                if level == FALLBACK_VENT_ONLY and not on_estimate:  # the estimator's gas model is wrong now
-                    bound = stop_bound(kin_d0 - kin_x - stop, kin_v)
-                else:
-                    bound = stop_bound(y_est[_DISTANCE] - stop, y_est[_HEAD_V])
-                if stop > 0.0 and bound < r:  # the head would not stop in the space left: decelerate it harder
-                    r, guarded = bound, True
-                    guard_k = k if guard_k < 0 else guard_k
+                trusted = feedback == 0 and not on_estimate  # a head sensor the car has and the monitor trusts
+                sensor_space = kin_d0 - kin_x if trusted else math.nan
+                r, guarded = guarded_reference(mon, level, r, y_est[_DISTANCE], y_est[_HEAD_V], sensor_space, kin_v)
+                guard_k = k if guarded and guard_k < 0 else guard_k
             e = r - signal
             now_mode = mode
             ca, sa, cb, sb = c1, s1, c2, s2
@@ -481,10 +474,9 @@ def _run(
                     u_phi = 0.0
                 elif level == FALLBACK_INFLATOR_ONLY and mode != MODE_INFLATOR:
                     u_vent = c2[_UMAX] * vent_ref  # the failed vent commanded wide open: the inflator shapes the bag
-                if not guarded and y_meas[_PRESSURE] + car_noise[k, 0] - p[dynamics.PAMB] > cap:
-                    u_phi = 0.0  # gas a failed vent could not let out again
-                if level == FALLBACK_INFLATOR_ONLY and not y_est[_HEAD_V] > 0.0:
-                    u_phi = 0.0  # the head moves away (or the estimate is lost): gas would only push it back
+                gauge = y_meas[_PRESSURE] + car_noise[k, 0] - p[dynamics.PAMB]
+                if monitoring and not gas_allowed(mon, level, gauge, y_est[_HEAD_V], guarded):
+                    u_phi = 0.0
             u_phi, u_vent = actuator_step(act, act_state, u_phi, u_vent, orig_phi[k], orig_vent[k], dt)
             log_error[m] = e
             log_output[m] = u_out
@@ -494,10 +486,11 @@ def _run(
         else:
             u_phi, u_vent = orig_phi[k], orig_vent[k]
         expected_phi, expected_vent = u_phi, u_vent
-        a_rel = signal - vehicle_meas
-        if math.isfinite(a_rel):
-            kin_x += kin_v * dt + 0.5 * a_rel * dt * dt
-            kin_v += a_rel * dt
+        if monitoring:  # the head's stroke from the head sensor and the vehicle's measured acceleration
+            a_rel = reading - (y_meas[_VEHICLE] + car_noise[k, 3])
+            if math.isfinite(a_rel):
+                kin_x += kin_v * dt + 0.5 * a_rel * dt * dt
+                kin_v += a_rel * dt
         u_phi, u_vent = actuator_fault(fault, fault_state, tk, u_phi, u_vent)
         if fired_k >= 0:
             u_vent += emergency_vent_area(act, (k - fired_k) * dt)

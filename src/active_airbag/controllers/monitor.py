@@ -119,9 +119,10 @@ __all__ = [
     "VENT_CHECK",
     "MonitorParams",
     "fallback_level",
+    "gas_allowed",
+    "guarded_reference",
     "monitor_state",
     "monitor_step",
-    "safety_limits",
     "stop_bound",
 ]
 
@@ -230,9 +231,48 @@ def fallback_level(level: int, code: int) -> int:
 
 
 @compiled()
-def safety_limits(m: np.ndarray, level: int) -> tuple[float, float]:
-    """At fallback ``level``: the gauge pressure above which the inflator adds no gas [Pa], and the stop margin [m]."""
-    return (m[_PCAP_FB] if level == FALLBACK_INFLATOR_ONLY else m[_PCAP]), m[_STOP]
+def guarded_reference(
+    m: np.ndarray,
+    level: int,
+    reference: float,
+    space_m: float,
+    closing_mps: float,
+    sensor_space_m: float,
+    sensor_closing_mps: float,
+) -> tuple[float, bool]:
+    """The reference after the stop guard (module docstring), and whether the guard tightened it.
+
+    ``space_m``/``closing_mps``: the face-to-wheel distance and the closing
+    speed as the estimator has them; ``sensor_space_m``/``sensor_closing_mps``
+    from the head sensor less the vehicle, integrated from rest, which
+    count once the inflator is blamed (the estimator's gas model is then
+    wrong); NaN where the head sensor is not trusted either.
+    """
+    stop = m[_STOP]
+    if stop <= 0.0:
+        return reference, False
+    if level == FALLBACK_VENT_ONLY and math.isfinite(sensor_space_m):
+        bound = stop_bound(sensor_space_m - stop, sensor_closing_mps)
+    else:
+        bound = stop_bound(space_m - stop, closing_mps)
+    if bound < reference:  # the head would not stop in the space left: decelerate it harder
+        return bound, True
+    return reference, False
+
+
+@compiled()
+def gas_allowed(m: np.ndarray, level: int, gauge_pa: float, closing_mps: float, guarded: bool) -> bool:
+    """Whether a monitored loop lets the inflator add gas this period (module docstring).
+
+    Not above the pressure cap (``fallback_max_pressure_pa`` once the vent
+    is blamed) unless the stop guard asks for it; not, once the vent is
+    blamed, while the head does not close on the wheel (``closing_mps`` not
+    above 0, or NaN: the estimate lost), since gas would then only push it back.
+    """
+    cap = m[_PCAP_FB] if level == FALLBACK_INFLATOR_ONLY else m[_PCAP]
+    if gauge_pa > cap and not guarded:
+        return False
+    return not (level == FALLBACK_INFLATOR_ONLY and not closing_mps > 0.0)
 
 
 @compiled()
