@@ -474,8 +474,9 @@ def _run(
                     u_phi = 0.0
                 elif level == FALLBACK_INFLATOR_ONLY and mode != MODE_INFLATOR:
                     u_vent = c2[_UMAX] * vent_ref  # the failed vent commanded wide open: the inflator shapes the bag
-                gauge = y_meas[_PRESSURE] + car_noise[k, 0] - p[dynamics.PAMB]
-                if monitoring and not gas_allowed(mon, level, gauge, y_est[_HEAD_V], guarded):
+                if monitoring and not gas_allowed(
+                    mon, level, y_meas[_PRESSURE] + car_noise[k, 0] - p[dynamics.PAMB], y_est[_HEAD_V], guarded
+                ):
                     u_phi = 0.0
             u_phi, u_vent = actuator_step(act, act_state, u_phi, u_vent, orig_phi[k], orig_vent[k], dt)
             log_error[m] = e
