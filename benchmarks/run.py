@@ -118,7 +118,8 @@ def main() -> int:
     ivp_ms = _median_ms(lambda: model.simulate_reference(rtol=1e-8), 1)
 
     from active_airbag.controllers import LoopShapingController
-    from active_airbag.controllers.dual import DualInputLoop, OutputSwitching
+    from active_airbag.controllers.strategies import OutputSwitching
+    from active_airbag.loop.dual import DualInputLoop
     from active_airbag.plant import simulate_stepwise
     from active_airbag.reference import design_reference
 

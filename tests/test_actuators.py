@@ -61,8 +61,9 @@ def test_actuator_settings_are_checked():
 
 def test_finite_actuators_run_the_same_compiled_and_stepped():
     from active_airbag.controllers import LoopShapingController
-    from active_airbag.controllers.dual import DualInputLoop, OutputSwitching
+    from active_airbag.controllers.strategies import OutputSwitching
     from active_airbag.crash import CrashModel
+    from active_airbag.loop.dual import DualInputLoop
     from active_airbag.plant import simulate_stepwise
     from active_airbag.reference import design_reference
     from active_airbag.scenarios import get_scenario
@@ -87,8 +88,8 @@ def test_finite_actuators_run_the_same_compiled_and_stepped():
 
 def test_the_actuator_requirements_study():
     from active_airbag.controllers import LoopShapingController
-    from active_airbag.controllers.requirements import actuator_requirements
     from active_airbag.crash import CrashModel
+    from active_airbag.loop.requirements import actuator_requirements
     from active_airbag.reference import design_reference
     from active_airbag.scenarios import get_scenario
 

@@ -12,16 +12,13 @@ from active_airbag.controllers import (
     IntegratorReset,
     LoopShapingController,
     NoAntiWindup,
-    SingleInputLoop,
     gain_for_bandwidth,
     loop_margins,
-    run_single_input,
-    simulate_lti,
-    tracking_in_band,
 )
 from active_airbag.controllers.design import DEFAULT_INPUT_LIMITS, design_input
 from active_airbag.crash import CrashModel
 from active_airbag.errors import ParameterError
+from active_airbag.loop.single import SingleInputLoop, run_single_input, simulate_lti, tracking_in_band
 from active_airbag.reference import design_reference
 from active_airbag.scenarios import DEFAULT_SCENARIO, get_scenario
 from active_airbag.sysid import InflatorChannel, VentChannel

@@ -7,20 +7,21 @@ import numpy as np
 import pytest
 
 from active_airbag.controllers import DiscreteController, LoopShapingController
-from active_airbag.controllers.dual import (
+from active_airbag.controllers.design import DEFAULT_INPUT_LIMITS
+from active_airbag.controllers.discrete import controller_state
+from active_airbag.controllers.pq import pq_analysis
+from active_airbag.controllers.strategies import (
     INFLATOR,
     NONE,
     VENT,
-    DualInputLoop,
     ErrorSwitching,
     OutputSwitching,
     Parallel,
-    pq_analysis,
-    run_dual_input,
-    sweep_dead_zone,
+    strategy_step,
 )
-from active_airbag.crash import CrashModel, Measurement, original_inputs
+from active_airbag.crash import CrashModel
 from active_airbag.errors import ParameterError
+from active_airbag.loop.dual import DualInputLoop, run_dual_input, sweep_dead_zone
 from active_airbag.reference import design_reference
 from active_airbag.scenarios import DEFAULT_SCENARIO, get_scenario
 
@@ -40,21 +41,22 @@ def reference(model):
     return design_reference(model.simulate())
 
 
-def _loop(strategy, reference, model):
-    loop = DualInputLoop(inflator=INFL, vent=VENT_C, strategy=strategy, reference=reference, vent_reference_m2=1.7e-3)
-    loop.reset(dt_s=DT, original=original_inputs(model.scenario.inputs))
-    return loop
+LIMITS = DEFAULT_INPUT_LIMITS["inflator"], DEFAULT_INPUT_LIMITS["vent"]
 
 
-def _drive(loop, reference, errors):
-    """Feed the loop measurements that give the tracking errors ``errors``; return its commands."""
-    t0 = reference.control_start_s
-    out = []
-    for k, e in enumerate(errors):
-        t = t0 + k * DT
-        a = reference.at(t) - e  # e = r - a
-        out.append(loop.command(Measurement(time_s=t, head_accel_mps2=a, outputs=np.zeros(19))))
-    return np.array(out)
+def _drive(strategy, errors):
+    """The strategy block on the tracking errors ``errors``: its commands [kg/s, m^2] and active-input flags."""
+    first = DiscreteController(INFL, DT, u_min=0.0, u_max=LIMITS[0]).vector()
+    second = DiscreteController(VENT_C, DT, u_min=0.0, u_max=LIMITS[1]).vector()
+    s1, s2 = controller_state(first), controller_state(second)
+    active, out, flags = NONE, [], []
+    for e in errors:
+        phi, vent, _, now, active = strategy_step(
+            strategy.mode, e, strategy.dead_zone_mps2, 1.7e-3, first, s1, second, s2, active, 0.0, 0.0
+        )
+        out.append((phi, vent))
+        flags.append(now)
+    return np.array(out), np.array(flags)
 
 
 def _errors():
@@ -63,26 +65,23 @@ def _errors():
     return 60.0 * np.sin(2 * np.pi * 25 * t) - 10.0 * np.cos(2 * np.pi * 7 * t)
 
 
-def test_parallel_runs_both_controllers_on_the_same_error(model, reference):
+def test_parallel_runs_both_controllers_on_the_same_error():
     errors = _errors()
-    loop = _loop(Parallel(), reference, model)
-    cmd = _drive(loop, reference, errors)
-    c1 = DiscreteController(INFL, DT, u_min=0.0, u_max=loop.inflator_max_kg_per_s)
-    c2 = DiscreteController(VENT_C, DT, u_min=0.0, u_max=loop.vent_max_fraction)
+    cmd, active = _drive(Parallel(), errors)
+    c1 = DiscreteController(INFL, DT, u_min=0.0, u_max=LIMITS[0])
+    c2 = DiscreteController(VENT_C, DT, u_min=0.0, u_max=LIMITS[1])
     expected = np.array([(c1.step(e), c2.step(e) * 1.7e-3) for e in errors])
     np.testing.assert_allclose(cmd, expected, rtol=1e-12, atol=0.0)
-    active = np.asarray(loop.log_active)
     assert set(active) <= {NONE, INFLATOR, VENT, INFLATOR | VENT}
     assert np.all((active & INFLATOR > 0) == (cmd[:, 0] > 0)) and np.all((active & VENT > 0) == (cmd[:, 1] > 0))
 
 
-def test_error_switching_routes_the_error_by_its_sign_and_the_dead_zone(model, reference):
+def test_error_switching_routes_the_error_by_its_sign_and_the_dead_zone():
     d = 2 * G
     errors = _errors()
-    loop = _loop(ErrorSwitching(dead_zone_mps2=d), reference, model)
-    cmd = _drive(loop, reference, errors)
-    c1 = DiscreteController(INFL, DT, u_min=0.0, u_max=loop.inflator_max_kg_per_s)
-    c2 = DiscreteController(VENT_C, DT, u_min=0.0, u_max=loop.vent_max_fraction)
+    cmd, _ = _drive(ErrorSwitching(dead_zone_mps2=d), errors)
+    c1 = DiscreteController(INFL, DT, u_min=0.0, u_max=LIMITS[0])
+    c2 = DiscreteController(VENT_C, DT, u_min=0.0, u_max=LIMITS[1])
     expected = np.array(
         [(c1.step(e if e <= -d else 0.0, loop_error=e), c2.step(e if e > 0 else 0.0, loop_error=e)) for e in errors]
     )
@@ -92,13 +91,11 @@ def test_error_switching_routes_the_error_by_its_sign_and_the_dead_zone(model, r
     assert np.any((errors > -d) & (errors <= 0.0))
 
 
-def test_output_switching_never_uses_both_and_starts_the_inflator_only_beyond_the_dead_zone(model, reference):
+def test_output_switching_never_uses_both_and_starts_the_inflator_only_beyond_the_dead_zone():
     d = 2 * G
     errors = _errors()
-    loop = _loop(OutputSwitching(dead_zone_mps2=d), reference, model)
-    cmd = _drive(loop, reference, errors)
+    cmd, active = _drive(OutputSwitching(dead_zone_mps2=d), errors)
     assert not np.any((cmd[:, 0] > 0) & (cmd[:, 1] > 0))
-    active = np.asarray(loop.log_active)
     assert np.all((active == INFLATOR) == (cmd[:, 0] > 0)) and np.all((active == VENT) == (cmd[:, 1] > 0))
     starts = np.nonzero((active[1:] == INFLATOR) & (active[:-1] != INFLATOR))[0] + 1
     assert starts.size > 0 and np.all(errors[starts] < -d)

@@ -6,12 +6,14 @@ import numpy as np
 import pytest
 
 from active_airbag.controllers import LoopShapingController
-from active_airbag.controllers.dual import DualInputLoop, OutputSwitching
+from active_airbag.controllers.strategies import OutputSwitching
 from active_airbag.crash import CrashModel
 from active_airbag.crash.sensors import SensorParams
 from active_airbag.errors import ParameterError
 from active_airbag.estimation import estimate_run
+from active_airbag.estimation.ekf import estimator_setup
 from active_airbag.evaluation import summarize
+from active_airbag.loop.dual import DualInputLoop
 from active_airbag.plant import simulate_stepwise
 from active_airbag.reference import design_reference
 from active_airbag.scenarios import get_scenario
@@ -82,12 +84,39 @@ def test_output_switching_on_the_estimate_keeps_the_head_sensors_benefit(nominal
     assert est_loop.reason == "" and np.isnan(est_loop.detect_s)
 
 
-def test_estimated_feedback_needs_the_compiled_loop(nominal):
+class _External:
+    """The embedded model seen only through the plant protocol, as an FMU is."""
+
+    def __init__(self, model):
+        self._model = model
+        self.info = model.info
+
+    def original_inputs(self):
+        return self._model.original_inputs()
+
+    def instants(self, end_time_s=None):
+        return self._model.instants(end_time_s)
+
+    def start(self, options=None):
+        return self._model.start(options)
+
+    def simulate(self, inputs=None, *, controller=None, end_time_s=None, seed=None):
+        return simulate_stepwise(self, inputs, controller=controller)
+
+
+def test_estimated_feedback_runs_on_any_plant_given_an_estimator(nominal):
+    """Stepped through the plant protocol, the estimator's loop gives the compiled loop's run on the model."""
     reference = design_reference(nominal.simulate())
-    with pytest.raises(ParameterError, match=r"feedback = 'estimated'.*embedded crash model"):
-        simulate_stepwise(
-            nominal, nominal.original_inputs(), controller=_loop(nominal, reference, feedback="estimated")
-        )
+    external = _External(nominal)
+    with pytest.raises(ParameterError, match=r"feedback = 'estimated'.*has no embedded model to estimate with"):
+        _loop(nominal, reference, feedback="estimated").run_on(external)
+    compiled = _loop(nominal, reference, feedback="estimated").run_on(nominal)
+    setup = estimator_setup(nominal, SensorParams())  # the external plant has no [sensors]: the defaults' noise
+    loop = dataclasses.replace(_loop(nominal, reference, feedback="estimated"), estimator=setup)
+    stepped = loop.run_on(external)
+    if nominal.scenario.sensors == SensorParams():
+        np.testing.assert_allclose(stepped.outputs, compiled.outputs, rtol=1e-9, atol=1e-9)
+    assert summarize(stepped).hic36 < 0.5 * summarize(nominal.simulate()).hic36  # the estimate's loop acts
     with pytest.raises(ParameterError, match="feedback = 'camera'"):
         _loop(nominal, reference, feedback="camera")
 

@@ -9,7 +9,6 @@ import pytest
 
 from active_airbag.cli import main
 from active_airbag.controllers import LoopShapingController
-from active_airbag.controllers.dual import DualInputLoop, OutputSwitching
 from active_airbag.controllers.monitor import (
     FALLBACK_CONVENTIONAL,
     FALLBACK_ESTIMATED,
@@ -24,6 +23,7 @@ from active_airbag.controllers.monitor import (
     monitor_step,
     stop_bound,
 )
+from active_airbag.controllers.strategies import OutputSwitching
 from active_airbag.crash import CrashModel
 from active_airbag.crash.actuators import ActuatorParams, emergency_vent_area
 from active_airbag.crash.sensors import (
@@ -36,6 +36,7 @@ from active_airbag.crash.sensors import (
 )
 from active_airbag.errors import ParameterError
 from active_airbag.evaluation import summarize
+from active_airbag.loop.dual import DualInputLoop
 from active_airbag.reference import design_reference
 from active_airbag.scenarios import get_scenario
 from active_airbag.studies.spec import apply_point
@@ -339,7 +340,7 @@ def test_airbag_faults_runs_a_campaign_through_the_study_runner(tmp_path, capsys
     assert json.loads(capsys.readouterr().out) == cases
 
 
-def test_a_fault_needs_the_toolkits_compiled_loop():
+def test_a_fault_needs_the_toolkits_loops():
     from active_airbag.plant import Measurement
 
     class Own:
@@ -351,9 +352,7 @@ def test_a_fault_needs_the_toolkits_compiled_loop():
 
     base = get_scenario("thesis-baseline")
     model = CrashModel(dataclasses.replace(base, fault=FaultParams(kind="sensor_bias", magnitude=50.0)))
-    with pytest.raises(
-        ParameterError, match=r"fault\.kind = 'sensor_bias': faults act in the toolkit's compiled loops"
-    ):
+    with pytest.raises(ParameterError, match=r"fault\.kind = 'sensor_bias': faults act in the toolkit's loops"):
         model.simulate(controller=Own())
     assert summarize(model.simulate()).hic36 == pytest.approx(summarize(CrashModel(base).simulate()).hic36)
 

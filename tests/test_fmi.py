@@ -80,7 +80,7 @@ def test_identification_on_the_fmu_gives_the_same_models(plant, model):
 
 
 def test_the_output_switching_loop_on_the_fmu_gives_the_same_hic(plant, model):
-    from active_airbag.controllers.dual import OutputSwitching
+    from active_airbag.controllers.strategies import OutputSwitching
     from active_airbag.reference import design_reference
     from active_airbag.workflow import design_inputs, run_dual
 

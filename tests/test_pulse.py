@@ -101,7 +101,7 @@ def test_an_impact_speed_given_for_a_csv_pulse_is_checked(tmp_path):
 def test_the_vehicle_motion_integral_is_scipys_trapezoid():
     from scipy.integrate import cumulative_trapezoid
 
-    from active_airbag.crash.pulse import _cumulative_trapezoid
+    from active_airbag.signals import _cumulative_trapezoid
 
     x = np.sort(np.random.default_rng(2).uniform(0.0, 0.2, 300))
     y = np.sin(40.0 * x) * 300.0

@@ -5,7 +5,7 @@ import math
 import pytest
 
 from active_airbag.controllers import BackCalculation, DesignCriteria, LoopShapingController
-from active_airbag.controllers.dual import ErrorSwitching, OutputSwitching
+from active_airbag.controllers.strategies import ErrorSwitching, OutputSwitching
 from active_airbag.errors import ParameterError
 from active_airbag.sysid.experiments import StepDesign
 from active_airbag.sysid.identify import FixedOrder, GapRatioOrder, ValidatedOrder

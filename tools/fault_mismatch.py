@@ -19,13 +19,14 @@ import sys
 from typing import NoReturn
 
 from active_airbag.constants import GRAVITY_MPS2 as G
-from active_airbag.controllers.dual import DualInputLoop, OutputSwitching
 from active_airbag.controllers.monitor import MonitorParams
+from active_airbag.controllers.strategies import OutputSwitching
 from active_airbag.crash import CrashModel
 from active_airbag.crash.sensors import FaultParams
 from active_airbag.errors import AirbagError
 from active_airbag.estimation.ekf import estimator_setup
 from active_airbag.evaluation import summarize
+from active_airbag.loop.dual import DualInputLoop
 from active_airbag.reference import CausalReference, ReferenceDesign
 from active_airbag.scenarios import get_scenario
 from active_airbag.studies.faults import HIC_TOLERANCE, campaign_studies

@@ -29,8 +29,8 @@ from .parallel import single_threaded_blas
 from .scenarios import get_scenario, resolve_scenario, scenario_keys
 
 if TYPE_CHECKING:
-    from .controllers.closed_loop import ClosedLoopResult
     from .controllers.design import InputDesign
+    from .loop.single import ClosedLoopResult
     from .plant import Plant, SimulationResult
     from .sysid.experiments import Channel, Superposition
 
@@ -123,8 +123,8 @@ CONTROLLERS = ("inflator", "vent", "parallel", "error-switching", "output-switch
 def _closed_loop(model: Plant, args: argparse.Namespace) -> tuple[ClosedLoopResult, dict[str, object]]:
     """The controlled crash of ``simulate --controller`` and its JSON figures."""
     from .controllers import BackCalculation, IntegratorReset
-    from .controllers.dual import ErrorSwitching, OutputSwitching, Parallel
     from .controllers.monitor import MonitorParams
+    from .controllers.strategies import ErrorSwitching, OutputSwitching, Parallel
     from .reference import CausalReference, ReferenceDesign, design_reference
     from .workflow import run_dual, run_input_loop
 
@@ -319,7 +319,8 @@ def _designs(
 
 
 def _cmd_design_envelope(args: argparse.Namespace) -> int:
-    from .controllers.envelope import dead_zones, design_envelope, envelope_cases
+    from .controllers.envelope import design_envelope, envelope_cases
+    from .loop.dual import dead_zones
 
     if args.plant:
         raise InputFileError("--envelope and --plant exclude each other: the envelope's occupants need the model")
@@ -550,7 +551,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_actuators(args: argparse.Namespace) -> int:
-    from .controllers.requirements import actuator_aware_hic36, actuator_requirements
+    from .loop.requirements import actuator_aware_hic36, actuator_requirements
     from .reference import design_reference
 
     scenario = resolve_scenario(args.scenario)

@@ -37,11 +37,11 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from .constants import GRAVITY_MPS2
-from .crash.layout import Output
 from .injury import clip_3ms, head_ais3_risk, hic15, hic36
 from .injury.limits import InjuryLimits, limit_ratios, limits_for
 from .injury.nij import nij
 from .plant import SimulationResult
+from .signals import Output
 
 __all__ = [
     "CONTACT_THRESHOLD_N",

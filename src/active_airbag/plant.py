@@ -34,11 +34,10 @@ from numpy.typing import NDArray
 from .errors import ParameterError
 
 if TYPE_CHECKING:
-    from .controllers.compiled import LoopProgram, ProgramLog
-    from .crash.inputs import InputSchedule
-    from .crash.layout import Output, State
-    from .crash.pulse import VehicleMotion
+    from .crash.layout import State
     from .crash.scenario import Scenario
+
+from .signals import InputSchedule, Output, VehicleMotion
 
 __all__ = [
     "Controller",
@@ -47,6 +46,7 @@ __all__ = [
     "PlantInfo",
     "PlantRun",
     "RunOptions",
+    "SelfRunningLoop",
     "SimulationResult",
     "check_command",
     "control_instants",
@@ -144,20 +144,24 @@ class Controller(Protocol):
 
 
 @runtime_checkable
-class CompiledController(Controller, Protocol):
-    """A controller that also runs inside the embedded model's compiled loop (the toolkit's own loops).
+class SelfRunningLoop(Protocol):
+    """A loop that runs itself on a plant: the toolkit's loops (:mod:`active_airbag.loop`).
 
-    The embedded model calls :meth:`Controller.reset`, runs :meth:`program`
-    compiled (:func:`~active_airbag.controllers.compiled.run_program`) and
-    hands the loop's log to :meth:`record`; other plants step it through
-    :meth:`Controller.command` as any controller.
+    A plant's :meth:`Plant.simulate` hands such a controller the run
+    (:meth:`run_on`): the loop runs compiled on the embedded model and
+    stepped through :meth:`Plant.start` on any other, with every block
+    (estimator, monitor, faults) either way.
     """
 
-    def program(self) -> LoopProgram:
-        """The loop as numbers for the compiled run (after :meth:`Controller.reset`)."""
-
-    def record(self, log: ProgramLog) -> None:
-        """Take the log of a compiled run as if the loop had been stepped."""
+    def run_on(
+        self,
+        plant: Plant,
+        inputs: InputSchedule | None = None,
+        *,
+        end_time_s: float | None = None,
+        seed: int | None = None,
+    ) -> SimulationResult:
+        """The run of this loop on ``plant``."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -213,15 +217,11 @@ class SimulationResult:
     @property
     def head_accel_mps2(self) -> FloatArray:
         """True head acceleration, forward, deceleration negative [m/s^2]."""
-        from .crash.layout import Output
-
         return self.output(Output.HEAD_ACCEL)
 
     @property
     def gauge_pressure_pa(self) -> FloatArray:
         """Bag pressure above ambient [Pa]."""
-        from .crash.layout import Output
-
         return self.output(Output.PRESSURE) - self.info.ambient_pressure_pa
 
     @property
@@ -361,6 +361,10 @@ def simulate_stepwise(
         If a controller commands a negative or non-finite input.
     """
     table = plant.original_inputs() if inputs is None else inputs
+    if isinstance(controller, SelfRunningLoop):  # the toolkit's loops step themselves, with all their blocks
+        return controller.run_on(
+            plant, table, end_time_s=options.end_time_s if options else None, seed=options.seed if options else None
+        )
     driver: Controller = _Playback(table) if controller is None else controller
     driver.reset(dt_s=plant.info.control_dt_s, original=table)
     run = plant.start(options)

@@ -20,9 +20,9 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from .crash.layout import Output
 from .parallel import process_map
 from .plant import SimulationResult
+from .signals import Output
 
 __all__ = ["FigureJob", "Margins", "new_figure", "plot_crash", "render_figures", "save_figure"]
 

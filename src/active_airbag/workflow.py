@@ -19,7 +19,6 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from .controllers.closed_loop import ClosedLoopResult, LtiLoopResult, SingleInputLoop, run_single_input, simulate_lti
 from .controllers.design import (
     DEFAULT_INPUT_LIMITS,
     ClosedLoopIdentification,
@@ -28,22 +27,13 @@ from .controllers.design import (
     identify_along,
 )
 from .controllers.discrete import AntiWindup
-from .controllers.dual import (
-    DeadZoneSweep,
-    DualInputLoop,
-    DualInputResult,
-    ErrorSwitching,
-    OutputSwitching,
-    Parallel,
-    PqPoint,
-    Strategy,
-    pq_analysis,
-    run_dual_input,
-    sweep_dead_zone,
-)
 from .controllers.monitor import MonitorParams
+from .controllers.pq import PqPoint, pq_analysis
+from .controllers.strategies import DualStrategy, ErrorSwitching, OutputSwitching, Parallel
 from .crash.actuators import plant_actuators
 from .evaluation import CrashSummary, summarize
+from .loop.dual import DeadZoneSweep, DualInputLoop, DualInputResult, run_dual_input, sweep_dead_zone
+from .loop.single import ClosedLoopResult, LtiLoopResult, SingleInputLoop, run_single_input, simulate_lti
 from .plant import Plant, SimulationResult
 from .reference import ReferenceProfile, design_reference
 from .sysid import InflatorChannel, VentChannel, superposition_check
@@ -141,7 +131,7 @@ def input_loop(
         by default.
     feedback : {"head", "estimated"}
         Feed back the head sensor (the thesis's) or the estimate from the
-        car's signals (:class:`~active_airbag.controllers.closed_loop.Supervision`).
+        car's signals (:class:`~active_airbag.loop.single.Supervision`).
     monitor : MonitorParams, optional
         The fault monitor and its fallbacks; none by default.
 
@@ -246,7 +236,7 @@ def run_dual(
     inflator: InputDesign,
     vent: InputDesign,
     reference: ReferenceProfile,
-    strategy: Strategy,
+    strategy: DualStrategy,
     *,
     feedback: str = "head",
     monitor: MonitorParams | None = None,

@@ -1,13 +1,5 @@
-"""Loop-shaping controllers, their margins and tuning, and single-input closed loops."""
+"""Controller blocks and their design: loop-shaping, discretisation, strategies, monitor, margins, tuning."""
 
-from .closed_loop import (
-    ClosedLoopResult,
-    LtiLoopResult,
-    SingleInputLoop,
-    run_single_input,
-    simulate_lti,
-    tracking_in_band,
-)
 from .discrete import BackCalculation, DiscreteController, IntegratorReset, NoAntiWindup
 from .loopshaping import (
     DesignCriteria,
@@ -17,27 +9,27 @@ from .loopshaping import (
     sampled_loop,
     sampled_loop_margins,
 )
+from .strategies import ErrorSwitching, InflatorOnly, OutputSwitching, Parallel, VentOnly
 from .tuning import ControllerDesign, evaluate_design, gain_for_bandwidth, tune
 
 __all__ = [
     "BackCalculation",
-    "ClosedLoopResult",
     "ControllerDesign",
     "DesignCriteria",
     "DiscreteController",
+    "ErrorSwitching",
+    "InflatorOnly",
     "IntegratorReset",
     "LoopMargins",
     "LoopShapingController",
-    "LtiLoopResult",
     "NoAntiWindup",
-    "SingleInputLoop",
+    "OutputSwitching",
+    "Parallel",
+    "VentOnly",
     "evaluate_design",
     "gain_for_bandwidth",
     "loop_margins",
-    "run_single_input",
     "sampled_loop",
     "sampled_loop_margins",
-    "simulate_lti",
-    "tracking_in_band",
     "tune",
 ]

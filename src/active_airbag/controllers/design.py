@@ -8,9 +8,9 @@ from dataclasses import dataclass, replace
 import control
 import numpy as np
 
-from ..crash.inputs import InputSchedule
 from ..errors import ParameterError
 from ..plant import Plant, SimulationResult
+from ..signals import InputSchedule
 from ..sysid import Identification, IdentifiedModel, InflatorChannel, identify, identify_point, to_continuous
 from ..sysid.experiments import Channel, StepDesign, run_step_experiments
 from .loopshaping import DesignCriteria, LoopShapingController

@@ -22,25 +22,31 @@ from typing import ClassVar
 import control
 import numpy as np
 
+from .._compile import compiled
 from .._validation import bounded, validate
 from ..errors import ParameterError
 from .loopshaping import LoopShapingController
 
-__all__ = ["BackCalculation", "DiscreteController", "IntegratorReset", "NoAntiWindup"]
+__all__ = [
+    "AW_BACK_CALCULATION",
+    "AW_NONE",
+    "AW_RESET",
+    "BackCalculation",
+    "DiscreteController",
+    "IntegratorReset",
+    "NoAntiWindup",
+    "controller_reset",
+    "controller_state",
+    "controller_step",
+]
 
 
 @dataclass(frozen=True)
 class IntegratorReset:
     """Reset the integrator when the tracking error crosses zero (thesis section 3.3)."""
 
-    code: ClassVar[int] = 1  # its code in the compiled loop's controller vector (controllers.compiled.AW_RESET)
+    code: ClassVar[int] = 1  # its code in the controller vector (AW_RESET): controller_step applies it
     tracking_time_s: ClassVar[float] = 0.0
-
-    def adjust(self, c: DiscreteController, watched: float) -> None:
-        """Before the integration: zero the integrator where the watched error changed sign."""
-        if watched * c._last_watched < 0.0:
-            c.integral = 0.0
-            c._last_error = 0.0
 
 
 @dataclass(frozen=True)
@@ -48,30 +54,103 @@ class BackCalculation:
     """Back-calculation anti-windup with tracking time ``tracking_time_s`` [s]."""
 
     tracking_time_s: float = bounded(0.002, low=0.0, low_open=True, doc="tracking time T_t [s]")
-    code: ClassVar[int] = 2  # controllers.compiled.AW_BACK_CALCULATION
+    code: ClassVar[int] = 2  # AW_BACK_CALCULATION
 
     def __post_init__(self) -> None:
         validate(self, "back_calculation")
-
-    def adjust(self, c: DiscreteController, watched: float) -> None:
-        """Before the integration: bleed the integrator by the last period's saturation excess over k_i T_t."""
-        k_i = c.design.gain * c._wi
-        if k_i != 0.0:
-            c.integral += c.dt_s * (c._last_sat - c._last_raw) / (k_i * self.tracking_time_s)
 
 
 @dataclass(frozen=True)
 class NoAntiWindup:
     """Plain saturation; the integrator winds up."""
 
-    code: ClassVar[int] = 0  # controllers.compiled.AW_NONE
+    code: ClassVar[int] = 0  # AW_NONE
     tracking_time_s: ClassVar[float] = 0.0
-
-    def adjust(self, c: DiscreteController, watched: float) -> None:
-        """Nothing: the integrator runs on."""
 
 
 AntiWindup = IntegratorReset | BackCalculation | NoAntiWindup
+
+AW_NONE, AW_RESET, AW_BACK_CALCULATION = NoAntiWindup.code, IntegratorReset.code, BackCalculation.code
+"""Anti-windup codes of a controller vector."""
+
+# controller vector: [k, w_i, dt, d, u_min, u_max, anti-windup, T_t, n_x, A (n_x^2), B (n_x), C (n_x)]
+# controller state:  [integral, last error, last watched error, last raw output, last clipped output, x (n_x),
+#                     scratch (n_x)]
+_K, _WI, _DT, _D, _UMIN, _UMAX, _AW, _TT, _NX, _A0 = range(10)
+_INT, _LERR, _LWATCH, _LRAW, _LSAT, _X0 = range(6)
+U_MAX_SLOT = _UMAX
+"""Where a controller vector holds its upper limit (the monitor's inflator-only fallback opens the vent to it)."""
+
+
+def controller_state(vector: np.ndarray) -> np.ndarray:
+    """A zero state for the controller ``vector`` (:func:`controller_step`); an empty vector gets the bare slots."""
+    return np.zeros(_X0 + 2 * int(vector[_NX]) if vector.size else _X0)
+
+
+@compiled()
+def controller_reset(s: np.ndarray) -> None:
+    """Zero a controller state (no integral, low-pass at rest)."""
+    s[:] = 0.0
+
+
+@compiled()
+def controller_step(p: np.ndarray, s: np.ndarray, error: float, watched: float) -> float:
+    """One period of a discrete loop-shaping controller; the clipped output.
+
+    The controller block of every loop, stepped or compiled: the
+    anti-windup by its code (the integrator zeroed where ``watched`` changed
+    sign, or bled by the last period's saturation excess over k_i T_t), the
+    trapezoidal integrator, the PI part, the Tustin low-pass, the limits.
+
+    Parameters
+    ----------
+    p : ndarray
+        The controller (:meth:`DiscreteController.vector`): gains, low-pass,
+        limits, anti-windup code and tracking time.
+    s : ndarray
+        Its state (integral, low-pass state, last error and output), updated in place.
+    error : float
+        The tracking error this period [m/s^2].
+    watched : float
+        The error whose sign change resets the integrator (:class:`IntegratorReset`) [m/s^2].
+
+    Returns
+    -------
+    float
+        The command, clipped to the controller's limits [kg/s or m^2].
+    """
+    aw = int(p[_AW])
+    dt = p[_DT]
+    if aw == AW_RESET and watched * s[_LWATCH] < 0.0:
+        s[_INT] = 0.0
+        s[_LERR] = 0.0
+    elif aw == AW_BACK_CALCULATION:
+        k_i = p[_K] * p[_WI]
+        if k_i != 0.0:
+            s[_INT] += dt * (s[_LSAT] - s[_LRAW]) / (k_i * p[_TT])
+    s[_INT] += 0.5 * dt * (error + s[_LERR])
+    v = p[_K] * (error + p[_WI] * s[_INT])
+    nx = int(p[_NX])
+    b0 = _A0 + nx * nx
+    c0 = b0 + nx
+    raw = 0.0
+    for j in range(nx):
+        raw += p[c0 + j] * s[_X0 + j]
+    raw += p[_D] * v
+    scratch = _X0 + nx  # the new low-pass state, before it replaces the old
+    for i in range(nx):
+        acc = 0.0
+        for j in range(nx):
+            acc += p[_A0 + i * nx + j] * s[_X0 + j]
+        s[scratch + i] = acc + p[b0 + i] * v
+    for i in range(nx):
+        s[_X0 + i] = s[scratch + i]
+    sat = min(max(raw, p[_UMIN]), p[_UMAX])
+    s[_LERR] = error
+    s[_LRAW] = raw
+    s[_LSAT] = sat
+    s[_LWATCH] = watched
+    return sat
 
 
 @functools.lru_cache(maxsize=256)
@@ -154,7 +233,7 @@ class DiscreteController:
         return np.asarray(pi * lpf, dtype=complex)
 
     def vector(self) -> np.ndarray:
-        """This controller as numbers for the compiled loop (:mod:`active_airbag.controllers.compiled`).
+        """This controller as numbers for :func:`controller_step` (the loop's controller block).
 
         ``[k, w_i, dt, d, u_min, u_max, anti-windup, T_t, n_x, A, B, C]``, A row by row.
         """
@@ -165,27 +244,21 @@ class DiscreteController:
 
     def reset(self, integral: float = 0.0) -> None:
         """Zero the low-pass state and set the integrator (error-seconds)."""
-        self.integral = integral
-        self._x = np.zeros(self._a.shape[0])
-        self._last_error = 0.0
-        self._last_watched = 0.0
-        self._last_raw = 0.0
-        self._last_sat = 0.0
+        self._vector = self.vector()
+        self._state = controller_state(self._vector)
+        self._state[_INT] = integral
+
+    @property
+    def integral(self) -> float:
+        """The integrator's state [error-seconds]."""
+        return float(self._state[_INT])
 
     def step(self, error: float, *, loop_error: float | None = None) -> float:
-        """Advance one period with input ``error``; returns the clipped output.
+        """Advance one period with input ``error``; returns the clipped output (:func:`controller_step`).
 
         ``loop_error`` is the loop's tracking error when the controller's input
         is a switched version of it (error-based switching): the integrator
         reset then watches the loop error's sign, not the switched input's.
         """
         watched = error if loop_error is None else loop_error
-        self.anti_windup.adjust(self, watched)
-        self.integral += 0.5 * self.dt_s * (error + self._last_error)
-        v = self.design.gain * (error + self._wi * self.integral)
-        raw = float(self._c @ self._x + self._d * v)
-        self._x = self._a @ self._x + self._b * v
-        sat = min(max(raw, self.u_min), self.u_max)
-        self._last_error, self._last_raw, self._last_sat = error, raw, sat
-        self._last_watched = watched
-        return sat
+        return float(controller_step(self._vector, self._state, float(error), float(watched)))

@@ -25,7 +25,6 @@ from typing import cast
 import control
 import numpy as np
 
-from ..constants import GRAVITY_MPS2
 from ..crash.occupants import OCCUPANTS, with_occupant
 from ..crash.pulse import AnalyticPulse, BarrierPulse
 from ..crash.scenario import Scenario
@@ -37,11 +36,9 @@ from .tuning import ControllerDesign, evaluate_design, tune
 
 __all__ = [
     "ENVELOPE_SPEEDS_KMH",
-    "DeadZoneCase",
     "EnvelopeCase",
     "EnvelopeDesign",
     "ModelSet",
-    "dead_zones",
     "design_envelope",
     "envelope_cases",
 ]
@@ -249,73 +246,6 @@ class EnvelopeDesign:
         if self.chosen == "scheduled" and occupant in self.scheduled:
             return self.scheduled[occupant].controller
         return self.design.controller
-
-
-@dataclass(frozen=True)
-class DeadZoneCase:
-    """The dead-zone sweep of output switching on one crash of the envelope (thesis section 4.3, its rule)."""
-
-    label: str
-    chosen_mps2: float
-    hic36_by_dead_zone: tuple[tuple[float, float], ...]
-    wheel_contact: bool
-
-    def to_json(self) -> dict[str, object]:
-        """The case's row of ``airbag design --envelope --json`` (dead zones in g)."""
-        return {
-            "case": self.label,
-            "chosen_g": round(self.chosen_mps2 / GRAVITY_MPS2, 3),
-            "hic36_by_dead_zone_g": {f"{d / GRAVITY_MPS2:g}": round(h, 3) for d, h in self.hic36_by_dead_zone},
-            "wheel_contact": self.wheel_contact,
-        }
-
-
-def dead_zones(
-    base: Scenario, cases: Sequence[EnvelopeCase], designs: dict[str, EnvelopeDesign]
-) -> tuple[DeadZoneCase, ...]:
-    """Output switching's dead-zone sweep and rule (:func:`~active_airbag.controllers.dual.sweep_dead_zone`) per case.
-
-    Each crash with the chosen designs' controllers for its occupant and its
-    causal reference (control from head-bag contact where that comes first).
-
-    Parameters
-    ----------
-    base : Scenario
-        The scenario the cases vary.
-    cases : sequence of EnvelopeCase
-        The crashes (occupant, impact speed).
-    designs : dict of str to EnvelopeDesign
-        ``"inflator"`` and ``"vent"``.
-
-    Returns
-    -------
-    tuple of DeadZoneCase
-        Each case's chosen dead zone, HIC36 per dead zone and wheel contact, in the order of ``cases``.
-    """
-    from ..crash.model import CrashModel
-    from ..reference import CausalReference, ReferenceDesign
-    from .dual import sweep_dead_zone
-
-    out = []
-    for case in cases:
-        model = CrashModel(case.scenario(base))
-        reference = CausalReference(design=ReferenceDesign(start_at_contact=True)).reference(model, model.simulate())
-        sweep = sweep_dead_zone(
-            model,
-            designs["inflator"].controller_for(case.occupant),
-            designs["vent"].controller_for(case.occupant),
-            reference,
-            actuators=model.scenario.actuators,
-        )
-        out.append(
-            DeadZoneCase(
-                label=case.label,
-                chosen_mps2=sweep.chosen.dead_zone_mps2,
-                hic36_by_dead_zone=tuple((p.dead_zone_mps2, p.hic36) for p in sweep.points),
-                wheel_contact=sweep.chosen.wheel_contact,
-            )
-        )
-    return tuple(out)
 
 
 Progress = Callable[[str], None]

@@ -189,6 +189,7 @@ _O_NECK_CONDYLE_MOMENT = int(Output.NECK_CONDYLE_MOMENT)
 _O_CHEST_DEFLECTION = int(Output.CHEST_DEFLECTION)
 _O_BAG_POWER = int(Output.BAG_POWER)
 _O_CHEST_V = int(Output.CHEST_V)
+_O_BELT_PAYOUT = int(Output.BELT_PAYOUT)
 
 
 @compiled()
@@ -620,6 +621,7 @@ def evaluate(
     y[_O_CHEST_DEFLECTION] = sternum / p[KTH]
     y[_O_BAG_POWER] = bag_power
     y[_O_CHEST_V] = chest_v
+    y[_O_BELT_PAYOUT] = x[_PAY]
 
 
 @compiled()

@@ -10,80 +10,18 @@ interpolating linearly between table rows (``"linear"``).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ParameterError
+from ..signals import InputSchedule, Interpolation
 from .parameters import OriginalInputs
 from .tables import read_time_table
 
 __all__ = ["InputSchedule", "Interpolation", "load_inputs_csv", "original_inputs", "schedule_warnings"]
 
 FloatArray = NDArray[np.float64]
-Interpolation = Literal["hold", "linear"]
-
-
-def _check_signal(name: str, values: FloatArray) -> None:
-    bad = np.nonzero(~np.isfinite(values) | (values < 0.0))[0]
-    if bad.size:
-        i = int(bad[0])
-        raise ParameterError(f"{name}[{i}] = {float(values[i])!r}: must be a finite number >= 0")
-
-
-@dataclass(frozen=True, eq=False)
-class InputSchedule:
-    """Time tables of the two actuator inputs.
-
-    Attributes
-    ----------
-    time_s : ndarray, shape (n,)
-        Strictly increasing table times [s].
-    inflator_kg_per_s : ndarray, shape (n,)
-        Inflator mass flow phi_in >= 0 [kg/s].
-    vent_area_m2 : ndarray, shape (n,)
-        Vent area A_v >= 0 [m^2].
-    interpolation : {"hold", "linear"}
-        How the table is read between rows; before the first row the first
-        value holds, after the last row the last value.
-    """
-
-    time_s: FloatArray
-    inflator_kg_per_s: FloatArray
-    vent_area_m2: FloatArray
-    interpolation: Interpolation = "linear"
-
-    def __post_init__(self) -> None:
-        t = np.asarray(self.time_s, dtype=float)
-        if t.ndim != 1 or t.size < 1:
-            raise ParameterError(f"inputs.time_s has shape {t.shape}: must be 1-D with at least one row")
-        for name in ("inflator_kg_per_s", "vent_area_m2"):
-            arr = np.asarray(getattr(self, name), dtype=float)
-            if arr.shape != t.shape:
-                raise ParameterError(f"inputs.{name} has shape {arr.shape}: must match time_s {t.shape}")
-            _check_signal(f"inputs.{name}", arr)
-        if not np.all(np.isfinite(t)):
-            raise ParameterError("inputs.time_s holds a non-finite value: times must be finite")
-        if np.any(np.diff(t) <= 0.0):
-            i = int(np.nonzero(np.diff(t) <= 0.0)[0][0])
-            raise ParameterError(f"inputs.time_s[{i + 1}] = {t[i + 1]!r}: time must strictly increase")
-        if self.interpolation not in ("hold", "linear"):
-            raise ParameterError(f"inputs.interpolation = {self.interpolation!r}: must be 'hold' or 'linear'")
-
-    def sample(self, instants_s: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Input values at the control instants: (phi_in [kg/s], A_v [m^2])."""
-        t = np.asarray(self.time_s, dtype=float)
-        if self.interpolation == "linear":
-            phi = np.interp(instants_s, t, self.inflator_kg_per_s)
-            vent = np.interp(instants_s, t, self.vent_area_m2)
-        else:
-            idx = np.clip(np.searchsorted(t, instants_s, side="right") - 1, 0, t.size - 1)
-            phi = np.asarray(self.inflator_kg_per_s, dtype=float)[idx]
-            vent = np.asarray(self.vent_area_m2, dtype=float)[idx]
-        return np.ascontiguousarray(phi, dtype=float), np.ascontiguousarray(vent, dtype=float)
 
 
 def _stage(params: OriginalInputs, t: np.ndarray, fire_s: float) -> np.ndarray:

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from enum import IntEnum
 
+from ..signals import OUTPUT_UNITS, Output
+
 __all__ = ["OUTPUT_UNITS", "STATE_UNITS", "Output", "Param", "State"]
 
 
@@ -138,66 +140,3 @@ class Param(IntEnum):
     K_RAMP = 80
     C_RAMP = 81
     CRIMP = 82
-
-
-class Output(IntEnum):
-    """Measured outputs, recorded at every control instant."""
-
-    HEAD_ACCEL = 0  #: head CG forward absolute acceleration, the sensor [m/s^2]
-    CHEST_ACCEL = 1  #: upper spine forward absolute acceleration [m/s^2]
-    HEAD_X = 2  #: head CG forward excursion relative to the car [m]
-    HEAD_V = 3  #: head CG forward velocity relative to the car [m/s]
-    HEAD_WHEEL_DISTANCE = 4  #: face to steering wheel rim, through the bag [m]
-    PRESSURE = 5  #: absolute bag pressure [Pa]
-    VOLUME = 6  #: bag volume [m^3]
-    GAS_MASS = 7  #: bag gas mass [kg]
-    TEMPERATURE = 8  #: bag gas temperature [K]
-    SHOULDER_BELT_FORCE = 9  #: shoulder webbing tension [N]
-    LAP_BELT_FORCE = 10  #: lap webbing tension [N]
-    BAG_FORCE = 11  #: bag force on the head [N]
-    WHEEL_FORCE = 12  #: steering wheel force on the head through the bottomed-out bag [N]
-    VENT_FLOW = 13  #: mass flow out of the vent [kg/s]
-    LEAK_FLOW = 14  #: mass flow out through the fabric [kg/s]
-    VEHICLE_ACCEL = 15  #: vehicle forward acceleration [m/s^2]
-    KNEE_FORCE = 16  #: knee bolster force [N]
-    NECK_MOMENT = 17  #: neck flexion moment [N m]
-    PENETRATION = 18  #: head intrusion into the bag through its front [m]
-    BAG_CHEST_FORCE = 19  #: bag force on the upper chest [N]
-    CHEST_WHEEL_FORCE = 20  #: wheel force on the chest through the bottomed-out bag [N]
-    CHEST_WHEEL_DISTANCE = 21  #: upper chest to wheel hub [m]
-    NECK_TENSION = 22  #: upper neck axial force at the occipital condyle, tension positive [N]
-    NECK_CONDYLE_MOMENT = 23  #: moment about the occipital condyle, flexion positive (SAE J211) [N m]
-    CHEST_DEFLECTION = 24  #: sternum deflection from belt and bag loads [m]
-    BAG_POWER = 25  #: power of the gauge pressure on the panel, head and chest [W]
-    CHEST_V = 26  #: upper chest's velocity toward the wheel hub, relative to the car [m/s]
-
-
-OUTPUT_UNITS = {
-    Output.HEAD_ACCEL: "mps2",
-    Output.CHEST_ACCEL: "mps2",
-    Output.HEAD_X: "m",
-    Output.HEAD_V: "mps",
-    Output.HEAD_WHEEL_DISTANCE: "m",
-    Output.PRESSURE: "pa",
-    Output.VOLUME: "m3",
-    Output.GAS_MASS: "kg",
-    Output.TEMPERATURE: "k",
-    Output.SHOULDER_BELT_FORCE: "n",
-    Output.LAP_BELT_FORCE: "n",
-    Output.BAG_FORCE: "n",
-    Output.WHEEL_FORCE: "n",
-    Output.VENT_FLOW: "kg_per_s",
-    Output.LEAK_FLOW: "kg_per_s",
-    Output.VEHICLE_ACCEL: "mps2",
-    Output.KNEE_FORCE: "n",
-    Output.NECK_MOMENT: "nm",
-    Output.PENETRATION: "m",
-    Output.BAG_CHEST_FORCE: "n",
-    Output.CHEST_WHEEL_FORCE: "n",
-    Output.CHEST_WHEEL_DISTANCE: "m",
-    Output.NECK_TENSION: "n",
-    Output.NECK_CONDYLE_MOMENT: "nm",
-    Output.CHEST_DEFLECTION: "m",
-    Output.BAG_POWER: "w",
-    Output.CHEST_V: "mps",
-}

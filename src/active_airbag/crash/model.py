@@ -18,11 +18,11 @@ from numpy.typing import NDArray
 from ..constants import GRAVITY_MPS2
 from ..errors import ParameterError, SimulationDivergedError
 from ..plant import (
-    CompiledController,
     Controller,
     Measurement,
     PlantInfo,
     RunOptions,
+    SelfRunningLoop,
     SimulationResult,
     control_instants,
     simulate_stepwise,
@@ -322,17 +322,12 @@ class CrashModel:
                 raise diverged(float(t[step]), bad, float(states[step, bad]))
             phi = np.append(phi, phi[-1])
             vent = np.append(vent, vent[-1])
-        elif isinstance(controller, CompiledController):
-            from ..controllers.compiled import run_program
-
-            controller.reset(dt_s=sim.control_dt_s, original=sched)
-            result, log = run_program(self, controller.program(), sched, end_time_s=end_time_s, seed=seed)
-            controller.record(log)
-            return result
+        elif isinstance(controller, SelfRunningLoop):  # the toolkit's loops: compiled with this model
+            return controller.run_on(self, sched, end_time_s=end_time_s, seed=seed)
         else:
             if self.scenario.fault.kind != "none":
                 raise ParameterError(
-                    f"fault.kind = {self.scenario.fault.kind!r}: faults act in the toolkit's compiled loops "
+                    f"fault.kind = {self.scenario.fault.kind!r}: faults act in the toolkit's loops "
                     "(SingleInputLoop, DualInputLoop), not under a controller of one's own"
                 )
             return simulate_stepwise(

@@ -21,8 +21,6 @@ change and the share of the first hump are exactly as requested.
 
 from __future__ import annotations
 
-import functools
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,7 +29,15 @@ from numpy.typing import NDArray
 
 from .._validation import bounded, validate
 from ..constants import GRAVITY_MPS2
-from ..errors import InputFileError, ParameterError, Problem
+from ..errors import ParameterError, Problem
+from ..signals import (
+    CRASH_THRESHOLD_MPS2,
+    CrashPulse,
+    VehicleMotion,
+    crash_pulse_from_samples,
+    pulse_warnings,
+    vehicle_motion,
+)
 from .tables import read_time_table
 
 __all__ = [
@@ -49,36 +55,6 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-
-
-@dataclass(frozen=True, eq=False)
-class CrashPulse:
-    """A sampled vehicle acceleration signal.
-
-    Attributes
-    ----------
-    time_s : ndarray, shape (n,)
-        Strictly increasing sample times [s], starting at or before 0.
-    accel_mps2 : ndarray, shape (n,)
-        Forward vehicle acceleration [m/s^2]; negative while decelerating.
-        Held at zero outside the table.
-    impact_speed_mps : float
-        Forward vehicle speed at t = 0 [m/s].
-    uniform_dt_s : float or None
-        The sample interval where the sampler made the grid uniform itself
-        (so that the model need not check 25 000 intervals per run); None
-        for a table read as it is.
-    """
-
-    time_s: FloatArray
-    accel_mps2: FloatArray
-    impact_speed_mps: float
-    uniform_dt_s: float | None = None
-
-    @property
-    def delta_v_mps(self) -> float:
-        """Velocity change over the table [m/s] (positive for a frontal crash)."""
-        return float(-np.trapezoid(self.accel_mps2, self.time_s))
 
 
 def _sin2_hump(t: FloatArray, start: float, end: float) -> FloatArray:
@@ -208,9 +184,6 @@ class TabulatedPulse:
 
 _ACCEL_COLUMNS = {"accel_mps2": 1.0, "accel_g": GRAVITY_MPS2}
 
-MAX_IMPACT_SPEED_MPS = 100.0
-"""Largest impact speed accepted [m/s] (360 km/h; crash tests run at 8-35 m/s)."""
-
 
 def load_pulse_csv(path: str | Path, *, impact_speed_mps: float | None = None) -> CrashPulse:
     """Read a crash pulse from a CSV file with a header row.
@@ -237,57 +210,6 @@ def load_pulse_csv(path: str | Path, *, impact_speed_mps: float | None = None) -
         velocity_mps=data.get("velocity_mps"),
         where=f"pulse file {str(path)!r}",
     )
-
-
-def crash_pulse_from_samples(
-    time_s: FloatArray,
-    accel_mps2: FloatArray,
-    *,
-    impact_speed_mps: float | None = None,
-    velocity_mps: FloatArray | None = None,
-    where: str,
-) -> CrashPulse:
-    """A measured pulse as a :class:`CrashPulse`, its impact speed given, read or integrated, and checked.
-
-    Parameters
-    ----------
-    time_s, accel_mps2 : ndarray, shape (n,)
-        Strictly increasing times, 0 at impact [s], and forward vehicle
-        acceleration [m/s^2].
-    impact_speed_mps : float, optional
-        The speed at t = 0 [m/s]; else ``velocity_mps`` at t = 0, else the
-        integral of the deceleration from t = 0.
-    velocity_mps : ndarray, shape (n,), optional
-        Measured vehicle speed [m/s].
-    where : str
-        The source, for messages.
-
-    Raises
-    ------
-    InputFileError
-        Every time lies before the impact.
-    ParameterError
-        The impact speed is not in (0, ``MAX_IMPACT_SPEED_MPS``] (the message
-        says where it came from).
-    """
-    t = np.asarray(time_s, dtype=float)
-    accel = np.asarray(accel_mps2, dtype=float)
-    if t[-1] < 0.0:
-        raise InputFileError(f"{where}: every t_s is before the impact (t_s < 0, last {float(t[-1])!r} s)")
-    source = "given"
-    if impact_speed_mps is None:
-        if velocity_mps is not None:
-            impact_speed_mps, source = float(np.interp(0.0, t, velocity_mps)), "its velocity_mps at t = 0"
-        else:
-            impact_speed_mps = float(-np.trapezoid(accel[t >= 0.0], t[t >= 0.0]))
-            source = "the integral of its acceleration; are its times in s?"
-    speed = float(impact_speed_mps)
-    if not (math.isfinite(speed) and 0.0 < speed <= MAX_IMPACT_SPEED_MPS):
-        raise ParameterError(
-            f"pulse.impact_speed_mps = {speed!r} ({where}, {source}): "
-            f"must be a finite number in (0, {MAX_IMPACT_SPEED_MPS:g}] m/s"
-        )
-    return CrashPulse(time_s=t, accel_mps2=accel, impact_speed_mps=speed)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -347,106 +269,3 @@ class Ev5Pulse:
         from ..crashtest import ev5_pulse
 
         return ev5_pulse(self.path, self.channel, impact_speed_mps=self.impact_speed_mps)
-
-
-CRASH_THRESHOLD_MPS2 = GRAVITY_MPS2
-"""Vehicle deceleration above which a pulse counts as crashing (1 g) [m/s^2]."""
-
-
-def pulse_warnings(pulse: CrashPulse, end_time_s: float) -> tuple[str, ...]:
-    """What is wrong with running ``pulse`` until ``end_time_s``, as one-line warnings (none when all is well).
-
-    The crash is where the vehicle's deceleration exceeds
-    :data:`CRASH_THRESHOLD_MPS2`. A run that ends before the crash does
-    misses part of it; one that ends before it starts sees none (times in ms
-    instead of s, or a pulse that starts late, show this way).
-    """
-    crashing = np.nonzero(np.abs(pulse.accel_mps2) >= CRASH_THRESHOLD_MPS2)[0]
-    run = f"the run ends at {end_time_s * 1e3:g} ms"
-    if crashing.size == 0:
-        return ("the crash pulse never exceeds 1 g: the run has no crash",)
-    start, end = float(pulse.time_s[crashing[0]]), float(pulse.time_s[crashing[-1]])
-    if start >= end_time_s:
-        return (f"{run}, before the crash pulse starts ({start * 1e3:g} ms): no crash is run (are its times in s?)",)
-    if end > end_time_s:
-        return (f"{run}, before the crash pulse ends ({end * 1e3:g} ms): the figures miss the rest of the crash",)
-    return ()
-
-
-@dataclass(frozen=True, eq=False)
-class VehicleMotion:
-    """Vehicle kinematics on a time grid (absolute frame, forward positive).
-
-    The velocity and the displacement are integrated from the pulse when
-    first asked for (a study's run never asks: it needs the occupant's
-    figures only).
-
-    Attributes
-    ----------
-    time_s, accel_mps2 : ndarray, shape (n,)
-        Time [s] and acceleration [m/s^2].
-    pulse : CrashPulse
-        The pulse the motion comes from.
-    """
-
-    time_s: FloatArray
-    accel_mps2: FloatArray
-    pulse: CrashPulse
-
-    @functools.cached_property
-    def _integrated(self) -> tuple[FloatArray, FloatArray]:
-        return _integrate(self.pulse, self.time_s)
-
-    @property
-    def velocity_mps(self) -> FloatArray:
-        """Velocity [m/s]."""
-        return self._integrated[0]
-
-    @property
-    def position_m(self) -> FloatArray:
-        """Displacement since t = 0 [m]."""
-        return self._integrated[1]
-
-    @property
-    def dynamic_crush_m(self) -> float:
-        """Largest forward travel after impact, the dynamic crush [m]."""
-        return float(np.max(self.position_m))
-
-
-def _cumulative_trapezoid(y: FloatArray, x: FloatArray) -> FloatArray:
-    """The running trapezoidal integral of y(x) from x[0] (``scipy.integrate.cumulative_trapezoid`` with
-    ``initial=0``; tested equal), without its array-API wrapping, which costs more than the sum on a study's run."""
-    out = np.empty_like(y)
-    out[0] = 0.0
-    np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(x), out=out[1:])
-    return out
-
-
-def vehicle_motion(pulse: CrashPulse, time_s: FloatArray) -> VehicleMotion:
-    """The vehicle's motion on ``time_s`` (from t = 0); velocity and position on demand (:func:`_integrate`)."""
-    t = np.asarray(time_s, dtype=float)
-    return VehicleMotion(
-        time_s=t, accel_mps2=np.interp(t, pulse.time_s, pulse.accel_mps2, left=0.0, right=0.0), pulse=pulse
-    )
-
-
-def _integrate(pulse: CrashPulse, t: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Integrate a pulse to velocity and position on ``t``.
-
-    The pulse is integrated on its own grid (trapezoidal rule, exact for the
-    piecewise-linear interpolant used by the crash model) and then
-    interpolated to ``t``.
-    """
-    tp = pulse.time_s
-    tg = tp[: np.searchsorted(tp, t[-1], side="left") + 1]  # as far as asked, and the sample past the end
-    tg = tg[tg >= 0.0]
-    if tg.size == 0 or tg[0] > 0.0:
-        tg = np.concatenate(([0.0], tg))
-    ag = np.interp(tg, tp, pulse.accel_mps2, left=0.0, right=0.0)
-    vg = pulse.impact_speed_mps + _cumulative_trapezoid(ag, tg)
-    xg = _cumulative_trapezoid(vg, tg)
-    v = np.interp(t, tg, vg, right=vg[-1])
-    x = np.interp(t, tg, xg)
-    beyond = t > tg[-1]
-    x = np.where(beyond, xg[-1] + vg[-1] * (t - tg[-1]), x)
-    return v, x

@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 from ..errors import InputFileError, ParameterError
 
 if TYPE_CHECKING:
-    from ..crash.pulse import CrashPulse
+    from ..signals import CrashPulse
 
 __all__ = ["Channel", "CrashTest", "cfc_filtered", "channel_pulse"]
 
@@ -122,7 +122,7 @@ def channel_pulse(ch: Channel, *, where: str, impact_speed_mps: float | None = N
         is not uniformly sampled where it must be filtered, or is too short
         to filter.
     """
-    from ..crash.pulse import crash_pulse_from_samples
+    from ..signals import crash_pulse_from_samples
 
     if ch.quantity != "acceleration":
         raise InputFileError(f"{where} is in {ch.unit!r} ({ch.quantity}); a pulse needs an acceleration (g or m/s**2)")

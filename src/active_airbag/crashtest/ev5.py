@@ -44,8 +44,8 @@ from .channels import Channel, CrashTest, channel_pulse
 from .files import TestFiles
 
 if TYPE_CHECKING:
-    from ..crash.pulse import CrashPulse
     from ..plant import SimulationResult
+    from ..signals import CrashPulse
 
 __all__ = ["SECTIONS", "XUNITS", "YUNITS", "ev5_files", "ev5_pulse", "read_ev5", "write_ev5"]
 
@@ -302,7 +302,7 @@ def write_ev5(result: SimulationResult, folder: Path, *, test_number: str = "air
     list of str
         The files written, relative to ``folder`` (:func:`ev5_files`).
     """
-    from ..crash.layout import Output
+    from ..signals import Output
 
     spec = [
         "TEST\n",

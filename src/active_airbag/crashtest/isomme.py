@@ -39,8 +39,8 @@ from .channels import Channel, CrashTest, channel_pulse
 from .files import TestFiles
 
 if TYPE_CHECKING:
-    from ..crash.pulse import CrashPulse
     from ..plant import SimulationResult
+    from ..signals import CrashPulse
 
 __all__ = ["UNITS", "isomme_files", "isomme_pulse", "read_isomme", "write_isomme"]
 
@@ -296,7 +296,7 @@ def write_isomme(result: SimulationResult, folder: Path, *, test_number: str = "
     list of str
         The files written, relative to ``folder`` (:func:`isomme_files`).
     """
-    from ..crash.layout import Output
+    from ..signals import Output
 
     name = test_number
     files: list[str] = []

@@ -94,6 +94,8 @@ class EstimatorSetup:
         Measurement noise covariance (diagonal): pressure, belt force, payout.
     p0_diag : ndarray
         Initial state covariance (diagonal).
+    substeps : int
+        RK4 substeps of its prediction per control period (its scenario's).
     """
 
     params: FloatArray
@@ -101,6 +103,7 @@ class EstimatorSetup:
     q_diag: FloatArray
     r_diag: FloatArray
     p0_diag: FloatArray
+    substeps: int = 1
 
 
 def estimator_setup(model: CrashModel, sensors: SensorParams) -> EstimatorSetup:
@@ -125,7 +128,9 @@ def estimator_setup(model: CrashModel, sensors: SensorParams) -> EstimatorSetup:
         np.array([sensors.pressure_noise_pa, sensors.belt_force_noise_n, sensors.payout_noise_m]) ** 2, _R_FLOOR
     )
     p0 = (1.0e-3 * _STEP_SCALE) ** 2
-    return EstimatorSetup(params=model.params, x0=initial_state(s), q_diag=q, r_diag=r, p0_diag=p0)
+    return EstimatorSetup(
+        params=model.params, x0=initial_state(s), q_diag=q, r_diag=r, p0_diag=p0, substeps=s.simulation.substeps
+    )
 
 
 @compiled()

@@ -34,9 +34,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..crash.inputs import InputSchedule
-from ..crash.layout import Output
-from ..crash.pulse import CrashPulse, vehicle_motion
 from ..errors import InputFileError, ParameterError
 from ..plant import (
     Controller,
@@ -47,6 +44,7 @@ from ..plant import (
     control_instants,
     simulate_stepwise,
 )
+from ..signals import CrashPulse, InputSchedule, Output, vehicle_motion
 from .slave import INPUTS, OUTPUT_NAMES, PARAMETERS
 
 __all__ = [

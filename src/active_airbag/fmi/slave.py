@@ -32,10 +32,10 @@ from typing import Any
 import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 
-from ..crash.layout import Output
 from ..crash.model import CrashModel, EmbeddedRun
 from ..plant import Measurement, RunOptions
 from ..scenarios import load_scenario
+from ..signals import Output
 
 __all__ = ["INPUTS", "OUTPUT_NAMES", "PARAMETERS", "SCENARIO_FILE", "CrashModelSlave"]
 

@@ -46,10 +46,10 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import cumulative_trapezoid
 
-from ..crash.layout import Output
 from ..errors import ParameterError
 from ..injury import hic36
 from ..plant import SimulationResult
+from ..signals import Output
 
 __all__ = ["ReferenceDesign", "ReferenceError", "ReferenceProfile", "design_reference", "smoothstep"]
 

@@ -9,7 +9,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from ..constants import GRAVITY_MPS2
-from ..controllers.requirements import ActuatorRequirements
+from ..loop.requirements import ActuatorRequirements
 from .results import THESIS, THESIS_HIC36, EstimatedFeedback, Reproduction
 
 __all__ = ["render_report"]

@@ -20,24 +20,21 @@ import control
 import numpy as np
 
 from ..constants import GRAVITY_MPS2
-from ..controllers import LtiLoopResult
-from ..controllers.closed_loop import ClosedLoopResult
 from ..controllers.design import InputDesign
-from ..controllers.dual import (
-    DeadZoneSweep,
-    PqPoint,
-)
 from ..controllers.plots import closed_loop_figure_job, controller_figure_job
-from ..controllers.requirements import ActuatorRequirements, actuator_requirements
-from ..crash.layout import Output
+from ..controllers.pq import PqPoint
 from ..crash.model import CrashModel
 from ..crash.scenario import Scenario
 from ..errors import ParameterError
+from ..loop.dual import DeadZoneSweep
+from ..loop.requirements import ActuatorRequirements, actuator_requirements
+from ..loop.single import ClosedLoopResult, LtiLoopResult
 from ..outputs import OutputFolder
 from ..parallel import single_threaded_blas
 from ..plant import Plant, SimulationResult
 from ..plots import FigureJob, Margins, new_figure, plot_crash, render_figures, save_figure
 from ..reference import ReferenceProfile
+from ..signals import Output
 from ..sysid.plots import FIGURE_NAMES as IDENTIFICATION_FIGURES
 from ..sysid.plots import identification_figure_jobs
 from ..workflow import THESIS_STAGES, THESIS_VENT_REFERENCE_SCALE, ThesisRun, run_dual, run_thesis

@@ -12,9 +12,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from ..controllers.closed_loop import ClosedLoopResult
-from ..controllers.dual import DualInputResult
-from ..controllers.requirements import ActuatorRequirements
+from ..loop.dual import DualInputResult
+from ..loop.requirements import ActuatorRequirements
+from ..loop.single import ClosedLoopResult
 from ..plant import SimulationResult
 from ..workflow import THESIS_VENT_REFERENCE_SCALE, ThesisRun
 
@@ -52,7 +52,7 @@ THESIS: dict[str, object] = {
 """The thesis's headline figures (SPEC sections 2, 5-7)."""
 
 DEAD_ZONE_RULE = "no wheel contact; tracking within 2 points of the best; then least overlap, lowest HIC, smallest d"
-"""How the switching strategies' dead zone is chosen from its sweep (``controllers.dual``)."""
+"""How the switching strategies' dead zone is chosen from its sweep (``loop.dual``)."""
 
 
 @dataclass(frozen=True, eq=False)

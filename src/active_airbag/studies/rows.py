@@ -75,7 +75,7 @@ on the same crash, the reference's perfect-tracking HIC36, its plateau and what 
 scenario's fault (magnitude SI, onset), what the loop fed back, its estimate's error against the true head
 acceleration, whether, when and why its monitor tripped and where it fell back, and when it fired the
 emergency vent and its stop guard first acted
-(:class:`~active_airbag.controllers.closed_loop.SupervisionOutcome`)."""
+(:class:`~active_airbag.loop.single.SupervisionOutcome`)."""
 
 
 _RATIOS = (
@@ -184,9 +184,10 @@ def run_point(spec: StudySpec, point: RunPoint) -> dict[str, Any]:
 
 def _run_scenario(spec: StudySpec, point: RunPoint, scenario: Any, row: dict[str, Any]) -> SimulationResult:
     """The crash of one point under its strategy (``row`` gets a controlled run's own figures)."""
-    from ..controllers.closed_loop import ClosedLoopResult
-    from ..controllers.dual import DualInputLoop, OutputSwitching
     from ..controllers.monitor import MonitorParams
+    from ..controllers.strategies import OutputSwitching
+    from ..loop.dual import DualInputLoop
+    from ..loop.single import ClosedLoopResult
     from ..reference import CausalReference, OracleReference, ReferenceDesign
 
     model = CrashModel(scenario)
@@ -209,7 +210,7 @@ def _run_scenario(spec: StudySpec, point: RunPoint, scenario: Any, row: dict[str
         feedback="estimated" if point.strategy == "output_switching_estimated" else "head",
         monitor=MonitorParams() if point.strategy == "output_switching_monitored" else None,
     )
-    run = ClosedLoopResult.from_run(model.simulate(controller=loop), reference, loop)
+    run = ClosedLoopResult.from_run(loop.run_on(model), reference, loop)
     row["conventional_hic36"] = summarize(conventional).hic36
     row["reference_hic36"] = reference.hic36
     row["reference_plateau_mps2"] = reference.plateau_mps2

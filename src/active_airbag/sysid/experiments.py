@@ -27,10 +27,10 @@ from numpy.typing import NDArray
 from scipy.signal import butter, sosfiltfilt
 
 from ..crash.actuators import ActuatorParams, actuated_step, plant_actuators
-from ..crash.inputs import InputSchedule
 from ..errors import ParameterError, Problem, raise_problems
 from ..parallel import thread_map
 from ..plant import Plant, SimulationResult
+from ..signals import InputSchedule
 
 __all__ = [
     "Channel",

@@ -1,38 +1,41 @@
-"""Single-input closed loops: on the crash model and on an LTI model (thesis figure 3.1).
+"""Single-input closed loops: on a plant and on an LTI model (thesis figure 3.1); what every loop shares.
 
-The same :class:`SingleInputLoop` object is the crash model's controller
-(figure 3.1b: it reads the head sensor each control period and sets the
-absolute input, clipped at its limits) and drives an LTI model in
+The same :class:`SingleInputLoop` object runs on a plant (figure 3.1b: it
+reads the head sensor each control period and sets the absolute input,
+clipped at its limits; :func:`run_single_input`) and drives an LTI model in
 :func:`simulate_lti` (figure 3.1a: the model's input is the controller output
 minus the original input at the linearisation point, its output is added to the
 original head acceleration). Before t_c and after t_e the original inputs
 run; the input that is not controlled keeps its original schedule.
+
+:class:`Supervision` is what the single- and dual-input loops share: what is
+fed back, the monitor and the estimator, and running the loop's
+:class:`~.program.LoopProgram` on a plant (:meth:`Supervision.run_on`,
+compiled on the embedded model, stepped on any other).
 """
 
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import control
 import numpy as np
 from numpy.typing import NDArray
 
-from ..crash.actuators import ActuatorParams, actuator_state, actuator_step
-from ..crash.inputs import InputSchedule
-from ..errors import ParameterError
+from ..controllers.discrete import AntiWindup, DiscreteController
+from ..controllers.loopshaping import LoopShapingController
+from ..controllers.monitor import MonitorParams
+from ..controllers.strategies import InflatorOnly, VentOnly
+from ..crash.actuators import ActuatorParams
 from ..estimation.ekf import EstimatorSetup
 from ..evaluation import CrashSummary, summarize
-from ..plant import Measurement, Plant, SimulationResult
+from ..plant import Plant, SimulationResult
 from ..reference import ReferenceProfile
+from ..signals import InputSchedule
 from ..sysid.experiments import Channel, InflatorChannel
-from .discrete import AntiWindup, DiscreteController
-from .loopshaping import LoopShapingController
-from .monitor import MonitorParams
-
-if TYPE_CHECKING:
-    from .compiled import LoopProgram, ProgramLog
+from .program import LoopProgram, ProgramLog, check_feedback
 
 __all__ = [
     "ClosedLoopResult",
@@ -76,7 +79,7 @@ def tracking_in_band(
 
 
 @dataclass
-class Supervision:
+class Supervision(ABC):
     """What a loop feeds back and who watches it; shared by the single- and dual-input loops.
 
     Attributes
@@ -104,26 +107,60 @@ class Supervision:
     estimate_mps2: FloatArray | None = field(default=None, init=False)
 
     def __post_init__(self) -> None:
-        from .compiled import FEEDBACKS
+        check_feedback(self.feedback)
 
-        if self.feedback not in FEEDBACKS:
-            raise ParameterError(f"feedback = {self.feedback!r}: must be one of {', '.join(FEEDBACKS)}")
+    @abstractmethod
+    def reset(self, *, dt_s: float, original: InputSchedule) -> None:
+        """Start a run with control period ``dt_s``: fresh controllers and logs."""
+
+    @abstractmethod
+    def program(self) -> LoopProgram:
+        """The loop's blocks for the run (after :meth:`reset`)."""
 
     def record(self, log: ProgramLog) -> None:
-        """Keep the compiled run's logs: the control window's times and errors, the estimator's and monitor's."""
+        """Keep a run's logs: the control window's times and errors, the estimator's and the monitor's."""
         self.detect_s, self.reason, self.fallback = log.detect_s, log.reason, log.fallback
         self.emergency_vent_s, self.stop_guard_s = log.emergency_vent_s, log.stop_guard_s
         self.estimate_mps2 = log.estimate_mps2
         self.log_time = log.time_s.tolist()
         self.log_error = log.error_mps2.tolist()
 
-    def check_stepwise(self) -> None:
-        """Refuse a Python-loop run (a plant of one's own) of what only the compiled loop does."""
-        if self.feedback != "head" or self.monitor is not None:
-            raise ParameterError(
-                f"feedback = {self.feedback!r}, monitor = {self.monitor is not None}: estimated feedback and the "
-                "monitor run on the embedded crash model only (they need its compiled loop)"
-            )
+    def run_on(
+        self,
+        plant: Plant,
+        inputs: InputSchedule | None = None,
+        *,
+        end_time_s: float | None = None,
+        seed: int | None = None,
+        stepped: bool = False,
+    ) -> SimulationResult:
+        """Run this loop on ``plant`` (:func:`~active_airbag.loop.run_loop`) and keep its logs.
+
+        Parameters
+        ----------
+        plant : Plant
+            The embedded model (run compiled) or any other plant (stepped).
+        inputs : InputSchedule, optional
+            The original inputs, which run outside the control window; the plant's by default.
+        end_time_s : float, optional
+            The run's end [s]; the plant's by default.
+        seed : int, optional
+            The head sensor noise's seed; the plant's by default.
+        stepped : bool
+            Step the embedded model from Python too (the same numbers).
+
+        Returns
+        -------
+        SimulationResult
+            The run.
+        """
+        from . import run_loop
+
+        sched = plant.original_inputs() if inputs is None else inputs
+        self.reset(dt_s=plant.info.control_dt_s, original=sched)
+        result, log = run_loop(plant, self.program(), sched, end_time_s=end_time_s, seed=seed, stepped=stepped)
+        self.record(log)
+        return result
 
 
 @dataclass
@@ -165,7 +202,6 @@ class SingleInputLoop(Supervision):
         self.controller = DiscreteController(
             self.design, dt_s, u_min=0.0, u_max=self.u_max, anti_windup=self.anti_windup
         )
-        self.actuation = Actuation(self.actuators, dt_s)
         self.log_time, self.log_error, self.log_output = [], [], []
 
     @property
@@ -183,42 +219,23 @@ class SingleInputLoop(Supervision):
         return u
 
     def program(self) -> LoopProgram:
-        """The loop for the compiled run (:class:`~active_airbag.plant.CompiledController`)."""
-        from .compiled import MODE_INFLATOR, MODE_VENT, LoopProgram
-
-        mode = MODE_INFLATOR if self.controls_inflator else MODE_VENT
-        return LoopProgram.of(self, mode=mode, first=self.controller.vector(), second=np.empty(0), dead_zone_mps2=0.0)
+        """The loop's blocks: its controller on its input (after :meth:`reset`)."""
+        return LoopProgram(
+            strategy=InflatorOnly() if self.controls_inflator else VentOnly(),
+            first=self.controller.vector(),
+            second=np.empty(0),
+            vent_reference_m2=self.vent_reference_m2,
+            reference=self.reference,
+            actuators=self.actuators,
+            feedback=self.feedback,
+            monitor=self.monitor,
+            estimator=self.estimator,
+        )
 
     def record(self, log: ProgramLog) -> None:
-        """The logs of a compiled run, as :meth:`control_output` keeps them."""
+        """The logs of a run, as :meth:`control_output` keeps them."""
         super().record(log)
         self.log_output = log.output.tolist()
-
-    def command(self, measurement: Measurement) -> tuple[float, float]:
-        """Inputs for the coming period: (phi_in [kg/s], A_v [m^2])."""
-        self.check_stepwise()
-        t = measurement.time_s
-        phi0, vent0 = (float(v[0]) for v in self.original.sample(np.array([t])))
-        if not self.reference.control_start_s <= t < self.reference.end_s:
-            return phi0, vent0  # before t_c and after t_e (the head moves with the car) the original inputs run
-        u = self.control_output(t, measurement.head_accel_mps2)
-        if self.controls_inflator:
-            return self.actuation.apply(u, vent0, phi0, vent0)
-        return self.actuation.apply(phi0, u * self.vent_reference_m2, phi0, vent0)
-
-
-class Actuation:
-    """A loop's actuators over one run (ideal when ``params`` is None): the same compiled step as the compiled loop."""
-
-    def __init__(self, params: ActuatorParams | None, dt_s: float) -> None:
-        self.dt_s = dt_s
-        self.vector = (params or ActuatorParams()).vector(dt_s)
-        self.state = actuator_state()
-
-    def apply(self, phi_cmd: float, vent_cmd: float, phi0: float, vent0: float) -> tuple[float, float]:
-        """The inputs that reach the bag over the coming period for these commands (the originals now: phi0, vent0)."""
-        phi, vent = actuator_step(self.vector, self.state, phi_cmd, vent_cmd, phi0, vent0, self.dt_s)
-        return float(phi), float(vent)
 
 
 @dataclass(frozen=True, eq=False)
@@ -351,8 +368,8 @@ class ClosedLoopResult:
 
 
 def run_single_input(model: Plant, loop: SingleInputLoop) -> ClosedLoopResult:
-    """Run the crash with ``loop`` as the controller."""
-    return ClosedLoopResult.from_run(model.simulate(controller=loop), loop.reference, loop)
+    """Run the crash with ``loop`` (:meth:`Supervision.run_on`) and judge it."""
+    return ClosedLoopResult.from_run(loop.run_on(model), loop.reference, loop)
 
 
 @dataclass(frozen=True, eq=False)

@@ -27,12 +27,13 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..constants import GRAVITY_MPS2
+from ..controllers.loopshaping import LoopShapingController
+from ..controllers.strategies import OutputSwitching
 from ..crash.actuators import ActuatorParams
 from ..crash.model import CrashModel
 from ..evaluation import summarize
 from ..reference import ReferenceProfile
-from .dual import DualInputLoop, OutputSwitching
-from .loopshaping import LoopShapingController
+from .dual import DualInputLoop
 
 __all__ = ["ActuatorPoint", "ActuatorRequirements", "actuator_aware_hic36", "actuator_requirements"]
 
@@ -146,7 +147,7 @@ def actuator_requirements(
             model.info.vent_reference_m2,
             actuators=actuators,
         )
-        s = summarize(model.simulate(controller=loop))
+        s = summarize(loop.run_on(model))
         return s.hic36, s.min_head_wheel_distance_m, s.wheel_contact
 
     conventional = summarize(model.simulate()).hic36
@@ -188,8 +189,8 @@ def actuator_aware_hic36(
     (float, (LoopShapingController, LoopShapingController))
         HIC36 [-], and the inflator's and the vent's controllers.
     """
+    from ..controllers.design import design_input
     from ..sysid import InflatorChannel, VentChannel
-    from .design import design_input
 
     own = model.scenario.actuators
     actuated = CrashModel(
@@ -207,4 +208,4 @@ def actuator_aware_hic36(
         actuated.info.vent_reference_m2,
         actuators=actuated.scenario.actuators,
     )
-    return summarize(actuated.simulate(controller=loop)).hic36, (pair[0], pair[1])
+    return summarize(loop.run_on(actuated)).hic36, (pair[0], pair[1])

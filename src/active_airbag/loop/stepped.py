@@ -1,0 +1,76 @@
+"""The closed loop stepped from Python over any plant: the same blocks as the compiled kernel.
+
+For a plant that is not the embedded model (an FMU, a plant of one's own),
+the loop runs one control period at a time through the
+:class:`~active_airbag.plant.Plant` protocol: the plant's measurement at
+t_k (its outputs and its head sensor), :func:`~.period.loop_period` (the
+very function the compiled kernel calls), :meth:`PlantRun.step` with the
+inputs it returns and :func:`~.period.loop_predict`. The estimator, the
+monitor and the faults therefore act on any plant; on the embedded model
+the stepped and the compiled run agree to the last bit.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from ..plant import Measurement, RunOptions, check_command
+from .period import loop_period, loop_predict
+from .program import BoundLoop
+
+if TYPE_CHECKING:
+    from ..plant import Plant, SimulationResult
+
+__all__ = ["run_stepped"]
+
+
+def run_stepped(plant: Plant, bound: BoundLoop, options: RunOptions) -> SimulationResult:
+    """Run the loop ``bound`` on ``plant``, one control period at a time.
+
+    Parameters
+    ----------
+    plant : Plant
+        Any plant.
+    bound : BoundLoop
+        The loop bound to this run (:func:`~.program.bind`, on the plant's
+        instants for ``options``); its states and logs are filled in place.
+    options : RunOptions
+        End time and noise seed of the run.
+
+    Returns
+    -------
+    SimulationResult
+        The run, as the plant reports it.
+
+    Raises
+    ------
+    ParameterError
+        The plant's instants are not those the loop was bound to.
+    SimulationDivergedError
+        The plant diverged (with the time and the state, where it says).
+    """
+    run = plant.start(options)
+    measurement: Measurement | None = run.measurement()
+    k = 0
+    while measurement is not None:
+        tk = measurement.time_s
+        u_phi, u_vent = loop_period(
+            k,
+            tk,
+            measurement.outputs,
+            measurement.head_accel_mps2,
+            bound.drive,
+            bound.car_noise,
+            bound.config,
+            bound.blocks,
+            bound.states,
+            bound.cov,
+            bound.ints,
+            bound.logs,
+            bound.log_ints,
+        )
+        measurement = run.step(check_command("phi_in", u_phi, tk), check_command("vent_area", u_vent, tk))
+        if measurement is not None:
+            loop_predict(tk, u_vent, bound.config, bound.blocks, bound.states, bound.cov, bound.ints)
+        k += 1
+    return run.finish()
