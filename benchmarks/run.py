@@ -14,9 +14,10 @@ Prints, after a warm-up (compilation excluded):
   (both loop-shaping controllers, dead zone 2 g, the reference of the
   baseline) in the compiled loop, median wall time;
   ``closed_loop_vs_open_loop`` = that / ``baseline_simulation_ms`` (goal
-  <= 1.5); ``closed_loop_python_ms``: the same loop stepped in Python
-  (``simulate_stepwise``, the path of user controllers), and
-  ``closed_loop_speedup`` = Python / compiled (goal >= 5);
+  <= 1.5); ``closed_loop_python_ms``: the same loop stepped from Python
+  through the plant protocol (``run_on(model, stepped=True)``, the path of
+  external plants: the same blocks, one call per control period), and
+  ``closed_loop_speedup`` = stepped / compiled (goal >= 5);
 * ``summarize_ms``: the injury summary of that crash (HIC36 and HIC15 exact,
   3 ms clip, contact events), median wall time;
 * ``identify_both_s``: the full identification of both inputs (5 operating
@@ -120,7 +121,6 @@ def main() -> int:
     from active_airbag.controllers import LoopShapingController
     from active_airbag.controllers.strategies import OutputSwitching
     from active_airbag.loop.dual import DualInputLoop
-    from active_airbag.plant import simulate_stepwise
     from active_airbag.reference import design_reference
 
     loop = DualInputLoop(
@@ -132,7 +132,7 @@ def main() -> int:
     )
     model.simulate(controller=loop)  # compile
     closed_ms = _median_ms(lambda: model.simulate(controller=loop), args.repeat)
-    python_ms = _median_ms(lambda: simulate_stepwise(model, controller=loop), 5)
+    python_ms = _median_ms(lambda: loop.run_on(model, stepped=True), 5)
 
     def identify_both() -> None:
         baseline = model.simulate()

@@ -206,3 +206,28 @@ def test_a_bandwidth_that_is_not_a_positive_frequency_is_refused(value, capsys):
     assert done.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--bandwidth" in err[0] and value in err[0]
+
+
+def test_the_public_face_names_documented_objects():
+    import active_airbag
+
+    assert len(active_airbag.__all__) >= 8
+    for name in active_airbag.__all__:
+        obj = getattr(active_airbag, name)
+        assert name == "__version__" or (obj.__doc__ or "").strip(), name
+    with pytest.raises(AttributeError, match="no attribute 'no_such_name'"):
+        active_airbag.no_such_name  # noqa: B018
+
+
+def test_the_version_and_the_module_entry_point(capsys):
+    import subprocess
+    import sys
+
+    import active_airbag
+    from active_airbag.cli import main
+
+    with pytest.raises(SystemExit) as done:
+        main(["--version"])
+    assert done.value.code == 0 and capsys.readouterr().out.strip() == f"airbag {active_airbag.__version__}"
+    run = subprocess.run([sys.executable, "-m", "active_airbag", "--help"], capture_output=True, text=True, check=False)
+    assert run.returncode == 0 and run.stdout.startswith("usage: airbag")

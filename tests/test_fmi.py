@@ -502,3 +502,38 @@ def test_a_plant_extracts_into_a_folder_named_for_its_host_and_process(fmu_path)
     assert (folder / "modelDescription.xml").is_file()
     plant.close()
     assert not folder.exists()
+
+
+def test_the_fmu_plants_keep_the_plant_contract(plant, toy):
+    from active_airbag import check_plant
+    from active_airbag.fmi import FmuPlant, load_mapping
+
+    check_plant(plant)
+    external = FmuPlant(toy, load_mapping(toy.parent / "map.toml"))
+    try:
+        check_plant(external)
+    finally:
+        external.close()
+
+
+def test_the_monitor_and_the_estimator_run_on_the_fmu_as_on_the_model(plant, model):
+    """Stepped through FMPy, the monitored loop on the estimate gives the compiled run's crash."""
+    from active_airbag.controllers import LoopShapingController, OutputSwitching
+    from active_airbag.controllers.monitor import MonitorParams
+    from active_airbag.crash.sensors import SensorParams
+    from active_airbag.estimation.ekf import estimator_setup
+    from active_airbag.loop import DualInputLoop
+    from active_airbag.reference import design_reference
+
+    inflator = LoopShapingController(gain=-0.0326, integrator_hz=100.0, lowpass_hz=1000.0)
+    vent = LoopShapingController(gain=0.211, integrator_hz=60.0, lowpass_hz=1000.0)
+    reference = design_reference(model.simulate())
+    setup = estimator_setup(model, SensorParams())
+    loop = DualInputLoop(
+        inflator, vent, OutputSwitching(), reference, model.info.vent_reference_m2,
+        feedback="estimated", monitor=MonitorParams(), estimator=setup,
+    )  # fmt: skip
+    own = summarize(loop.run_on(model)).hic36
+    on_fmu = loop.run_on(plant)
+    assert np.isfinite(loop.estimate_mps2[500])  # the estimator ran on the FMU's signals
+    assert summarize(on_fmu).hic36 == pytest.approx(own, rel=0.01)

@@ -186,3 +186,31 @@ def test_design_and_a_closed_loop_run_on_any_plant(model):
     loop = run_input_loop(plant, design, reference)
     assert loop.simulation.info.name == "lti-test-plant"
     assert loop.tracking_in_band_percent > 80.0
+
+
+def test_the_shipped_plants_keep_the_plant_contract(model):
+    from active_airbag import check_plant
+
+    check_plant(model)
+    check_plant(model, end_time_s=0.15)
+    check_plant(LtiPlant())
+
+
+def test_a_plant_that_breaks_its_contract_is_told_what_it_broke(model):
+    import dataclasses
+
+    from active_airbag import PlantCheckError, check_plant
+
+    class Short(LtiPlant):
+        def instants(self, end_time_s=None):
+            return super().instants(end_time_s)[:-1]
+
+    class Vague(LtiPlant):
+        @property
+        def info(self):
+            return dataclasses.replace(super().info, control_dt_s=0.0, dummy="crash-test-doll")
+
+    with pytest.raises(PlantCheckError, match=r"instants\(0.002\) has 20 instants .* must be 0, dt, \.\.\., 0.002 s"):
+        check_plant(Short())
+    with pytest.raises(PlantCheckError, match=r"info.control_dt_s = 0.0: must be a finite number > 0\n.*dummy"):
+        check_plant(Vague())

@@ -14,7 +14,7 @@ import pytest
 
 from active_airbag.errors import ParameterError, ScenarioError
 from active_airbag.studies import load_study, read_results, run_study, study_points
-from active_airbag.studies.rows import FIGURE_COLUMNS, KEY_COLUMNS
+from active_airbag.studies.columns import FIGURE_COLUMNS, KEY_COLUMNS
 
 AIRBAG = str(Path(sys.executable).parent / "airbag")
 

@@ -18,6 +18,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
+from . import __version__
 from ._json import finite_or_none
 from .constants import GRAVITY_MPS2
 from .crash.inputs import load_inputs_csv
@@ -809,6 +810,7 @@ def _plant_options(parser: argparse.ArgumentParser) -> None:
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``airbag``."""
     parser = _Parser(prog="airbag", description="Active airbag toolkit: crash model, injury, control design.")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     sim = sub.add_parser("simulate", help="run a crash and print its headline figures")
     _plant_options(sim)

@@ -26,17 +26,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol, runtime_checkable
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .errors import ParameterError
-
-if TYPE_CHECKING:
-    from .crash.layout import State
-    from .crash.scenario import Scenario
-
 from .signals import InputSchedule, Output, VehicleMotion
 
 __all__ = [
@@ -183,9 +178,11 @@ class SimulationResult:
     info : PlantInfo
         The plant that was run.
     states : ndarray, shape (n, len(State)), optional
-        The embedded model's state at each instant (None for other plants).
+        The embedded model's state at each instant, indexed by
+        :class:`~active_airbag.crash.layout.State` (None for other plants).
     scenario : Scenario, optional
-        The embedded model's scenario (None for other plants).
+        The embedded model's :class:`~active_airbag.crash.scenario.Scenario`
+        (None for other plants; typed loosely here, below the crash model).
     warnings : tuple of str
         What makes the run's figures doubtful, one line each: a run that
         ends before the crash does (:func:`~active_airbag.crash.pulse.pulse_warnings`),
@@ -201,15 +198,15 @@ class SimulationResult:
     vehicle: VehicleMotion
     info: PlantInfo
     states: FloatArray | None = None
-    scenario: Scenario | None = None
+    scenario: object | None = None
     warnings: tuple[str, ...] = ()
 
     def output(self, which: Output) -> FloatArray:
         """One output's time history."""
         return self.outputs[:, int(which)]
 
-    def state(self, which: State) -> FloatArray:
-        """One state's time history (the embedded model only)."""
+    def state(self, which: int) -> FloatArray:
+        """One state's time history (the embedded model only; ``which`` a :class:`~.crash.layout.State`)."""
         if self.states is None:
             raise ParameterError(f"the plant {self.info.name!r} reports no states; only its outputs")
         return self.states[:, int(which)]

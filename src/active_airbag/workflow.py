@@ -16,14 +16,15 @@ same functions instead of repeating them:
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from .controllers.design import (
+    CHANNELS,
     DEFAULT_INPUT_LIMITS,
     ClosedLoopIdentification,
     InputDesign,
-    design_input,
+    design_inputs,
     identify_along,
 )
 from .controllers.discrete import AntiWindup
@@ -36,8 +37,8 @@ from .loop.dual import DeadZoneSweep, DualInputLoop, DualInputResult, run_dual_i
 from .loop.single import ClosedLoopResult, LtiLoopResult, SingleInputLoop, run_single_input, simulate_lti
 from .plant import Plant, SimulationResult
 from .reference import ReferenceProfile, design_reference
-from .sysid import InflatorChannel, VentChannel, superposition_check
-from .sysid.experiments import Channel, Superposition
+from .sysid import superposition_check
+from .sysid.experiments import Superposition
 
 __all__ = [
     "CHANNELS",
@@ -56,54 +57,7 @@ __all__ = [
 THESIS_VENT_REFERENCE_SCALE = 1.05
 """The thesis's vent-only loop tracks the reference scaled by 1.05 (section 3.4)."""
 
-CHANNELS: dict[str, Channel] = {"inflator": InflatorChannel(), "vent": VentChannel()}
-"""The two inputs by name, in the thesis's order."""
-
 Progress = Callable[[str, int, int], None]
-
-
-def design_inputs(
-    plant: Plant,
-    names: Sequence[str],
-    *,
-    baseline: SimulationResult,
-    target_bandwidth_hz: float = 200.0,
-    automatic_tuning: bool = True,
-) -> dict[str, InputDesign]:
-    """Identify each input in ``names`` ("inflator", "vent") on ``plant`` and design its controller.
-
-    See :func:`~active_airbag.controllers.design.design_input` for the
-    tuning and ``target_bandwidth_hz`` (and for the designs it keeps per process).
-
-    Parameters
-    ----------
-    plant : Plant
-        The crash model or another plant.
-    names : sequence of str
-        The inputs, keys of ``CHANNELS``.
-    baseline : SimulationResult
-        The plant's original crash, around which the steps are taken.
-    target_bandwidth_hz : float
-        The loops' mean bandwidth over the operating points [Hz].
-    automatic_tuning : bool
-        Search f_i and k against the thesis's criteria; otherwise keep the
-        thesis's f_i, f_lpf and beta and set k for ``target_bandwidth_hz``.
-
-    Returns
-    -------
-    dict of str to InputDesign
-        Each input's identification and controller, in the order of ``names``.
-    """
-    return {
-        name: design_input(
-            plant,
-            CHANNELS[name],
-            baseline=baseline,
-            target_bandwidth_hz=target_bandwidth_hz,
-            automatic_tuning=automatic_tuning,
-        )
-        for name in names
-    }
 
 
 def input_loop(

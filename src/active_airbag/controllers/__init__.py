@@ -1,14 +1,8 @@
 """Controller blocks and their design: loop-shaping, discretisation, strategies, monitor, margins, tuning."""
 
 from .discrete import BackCalculation, DiscreteController, IntegratorReset, NoAntiWindup
-from .loopshaping import (
-    DesignCriteria,
-    LoopMargins,
-    LoopShapingController,
-    loop_margins,
-    sampled_loop,
-    sampled_loop_margins,
-)
+from .loopshaping import DesignCriteria, LoopMargins, LoopShapingController, loop_margins
+from .sampled import sampled_loop, sampled_loop_margins
 from .strategies import ErrorSwitching, InflatorOnly, OutputSwitching, Parallel, VentOnly
 from .tuning import ControllerDesign, evaluate_design, gain_for_bandwidth, tune
 

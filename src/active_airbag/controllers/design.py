@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import control
@@ -11,12 +12,20 @@ import numpy as np
 from ..errors import ParameterError
 from ..plant import Plant, SimulationResult
 from ..signals import InputSchedule
-from ..sysid import Identification, IdentifiedModel, InflatorChannel, identify, identify_point, to_continuous
+from ..sysid import (
+    Identification,
+    IdentifiedModel,
+    InflatorChannel,
+    VentChannel,
+    identify,
+    identify_point,
+    to_continuous,
+)
 from ..sysid.experiments import Channel, StepDesign, run_step_experiments
 from .loopshaping import DesignCriteria, LoopShapingController
 from .tuning import ControllerDesign, evaluate_design, gain_for_bandwidth, tune
 
-__all__ = ["DEFAULT_INPUT_LIMITS", "THESIS_INTEGRATOR_HZ", "InputDesign", "design_input"]
+__all__ = ["CHANNELS", "DEFAULT_INPUT_LIMITS", "THESIS_INTEGRATOR_HZ", "InputDesign", "design_input", "design_inputs"]
 
 THESIS_INTEGRATOR_HZ = {"inflator": 50.0, "vent": 60.0}
 """The thesis's PI zeros f_i [Hz]."""
@@ -205,3 +214,51 @@ def identify_along(
     closed = identify_point(exp.points[0], exp.dt_s)
     open_loop = min(design.identification.models, key=lambda m: abs(m.tau_s - tau_s))
     return ClosedLoopIdentification(channel=design.channel, tau_s=tau_s, closed_loop=closed, open_loop=open_loop)
+
+
+CHANNELS: dict[str, Channel] = {"inflator": InflatorChannel(), "vent": VentChannel()}
+"""The two inputs by name, in the thesis's order."""
+
+
+def design_inputs(
+    plant: Plant,
+    names: Sequence[str],
+    *,
+    baseline: SimulationResult,
+    target_bandwidth_hz: float = 200.0,
+    automatic_tuning: bool = True,
+) -> dict[str, InputDesign]:
+    """Identify each input in ``names`` ("inflator", "vent") on ``plant`` and design its controller.
+
+    See :func:`~active_airbag.controllers.design.design_input` for the
+    tuning and ``target_bandwidth_hz`` (and for the designs it keeps per process).
+
+    Parameters
+    ----------
+    plant : Plant
+        The crash model or another plant.
+    names : sequence of str
+        The inputs, keys of ``CHANNELS``.
+    baseline : SimulationResult
+        The plant's original crash, around which the steps are taken.
+    target_bandwidth_hz : float
+        The loops' mean bandwidth over the operating points [Hz].
+    automatic_tuning : bool
+        Search f_i and k against the thesis's criteria; otherwise keep the
+        thesis's f_i, f_lpf and beta and set k for ``target_bandwidth_hz``.
+
+    Returns
+    -------
+    dict of str to InputDesign
+        Each input's identification and controller, in the order of ``names``.
+    """
+    return {
+        name: design_input(
+            plant,
+            CHANNELS[name],
+            baseline=baseline,
+            target_bandwidth_hz=target_bandwidth_hz,
+            automatic_tuning=automatic_tuning,
+        )
+        for name in names
+    }

@@ -158,7 +158,6 @@ def _discrete_lowpass(
     lowpass_hz: float, damping: float, dt_s: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """(A, B, C, D) of the Tustin low-pass pre-warped at its corner, read-only (one discretisation per design)."""
-    from .loopshaping import LoopShapingController
 
     design = LoopShapingController(gain=1.0, integrator_hz=1.0, lowpass_hz=lowpass_hz, lowpass_damping=damping)
     w = 2 * math.pi * lowpass_hz

@@ -294,7 +294,7 @@ def design_envelope(
     """
     from ..crash.model import CrashModel
     from ..sysid import identify
-    from ..workflow import CHANNELS, design_inputs
+    from .design import CHANNELS, design_inputs
 
     todo = tuple(cases) if cases is not None else envelope_cases()
     crit = criteria or DesignCriteria()

@@ -27,9 +27,8 @@ from .loopshaping import (
     LoopShapingController,
     _crossings,
     loop_margins,
-    sampled_loop_margins,
-    sampled_plant,
 )
+from .sampled import sampled_loop_margins, sampled_plant
 
 __all__ = ["ControllerDesign", "evaluate_design", "gain_for_bandwidth", "plant_sign", "tune"]
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -35,6 +36,10 @@ from ..reference import ReferenceProfile
 from ..signals import InputSchedule
 from .program import LoopProgram, ProgramLog
 from .single import ClosedLoopResult, Supervision
+
+if TYPE_CHECKING:  # the annotations of the fields DualInputLoop inherits, resolved here by the API reference
+    from ..controllers.monitor import MonitorParams  # noqa: F401
+    from ..estimation.ekf import EstimatorSetup  # noqa: F401
 
 __all__ = [
     "DeadZoneCase",

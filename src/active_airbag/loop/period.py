@@ -67,7 +67,7 @@ from ..crash.sensors import actuator_fault, sensor_fault
 from ..estimation.ekf import ekf_predict, ekf_update
 from ..signals import Output
 
-__all__ = ["BLOCK_SLOTS", "CONFIG_SLOTS", "INT_SLOTS", "STATE_SLOTS", "loop_period", "loop_predict"]
+__all__ = ["BLOCK_SLOTS", "CONFIG_SLOTS", "INT_SLOTS", "SCALAR_SLOTS", "STATE_SLOTS", "loop_period", "loop_predict"]
 
 CONFIG_SLOTS = (
     "t_start",
@@ -220,6 +220,50 @@ def _command(
 
 
 @compiled()
+def _estimate(
+    k: int,
+    tk: float,
+    y: np.ndarray,
+    car_noise: np.ndarray,
+    blocks: tuple,
+    states: tuple,
+    cov: np.ndarray,
+    ints: np.ndarray,
+) -> float:
+    """The estimator's update with the car's signals at ``k`` (step 1); the head's estimate (NaN: lost)."""
+    sc, e_table, z = states[_SCALARS], states[_ETABLE], states[_Z]
+    e_table[k] = y[_VEHICLE] + car_noise[k, 3]
+    z[0] = y[_PRESSURE] + car_noise[k, 0]
+    z[1] = y[_BELT] + car_noise[k, 1]
+    z[2] = y[_PAYOUT] + car_noise[k, 2]
+    estimate = ekf_update(
+        tk,
+        states[_XE],
+        cov,
+        z,
+        sc[_EXP_PHI],
+        sc[_HELD_VENT],
+        blocks[_EP],
+        states[_EGRID],
+        e_table,
+        blocks[_ER],
+        states[_INNOV],
+        states[_YEST],
+    )
+    if not math.isfinite(estimate):  # the filter is lost: no estimate, no estimator checks from here on
+        ints[_ESTIMATING] = 0
+    return estimate
+
+
+@compiled()
+def _stroke(sc: np.ndarray, a_rel: float, dt: float) -> None:
+    """The head's stroke over one period from its acceleration relative to the car (step 6)."""
+    if math.isfinite(a_rel):
+        sc[_KIN_X] += sc[_KIN_V] * dt + 0.5 * a_rel * dt * dt
+        sc[_KIN_V] += a_rel * dt
+
+
+@compiled()
 def loop_period(
     k: int,
     tk: float,
@@ -267,33 +311,11 @@ def loop_period(
     (float, float)
         The inflator mass flow [kg/s] and vent area [m^2] that reach the bag over the next period.
     """
-    sc, y_est, innovation = states[_SCALARS], states[_YEST], states[_INNOV]
+    sc = states[_SCALARS]
     dt = config[_DT]
     monitoring = config[_MONITORING] != 0.0
     inside = config[_T0] <= tk < config[_T1]
-    estimate = np.nan
-    if ints[_ESTIMATING] != 0:
-        e_table, z = states[_ETABLE], states[_Z]
-        e_table[k] = y[_VEHICLE] + car_noise[k, 3]
-        z[0] = y[_PRESSURE] + car_noise[k, 0]
-        z[1] = y[_BELT] + car_noise[k, 1]
-        z[2] = y[_PAYOUT] + car_noise[k, 2]
-        estimate = ekf_update(
-            tk,
-            states[_XE],
-            cov,
-            z,
-            sc[_EXP_PHI],
-            sc[_HELD_VENT],
-            blocks[_EP],
-            states[_EGRID],
-            e_table,
-            blocks[_ER],
-            innovation,
-            y_est,
-        )
-        if not math.isfinite(estimate):  # the filter is lost: no estimate, no estimator checks from here on
-            ints[_ESTIMATING] = 0
+    estimate = _estimate(k, tk, y, car_noise, blocks, states, cov, ints) if ints[_ESTIMATING] != 0 else np.nan
     logs[2][k] = estimate
     fault, fault_state = blocks[_FAULT], states[_SFAULT]
     reading = sensor_fault(fault, fault_state, tk, head_sensor, drive[3][k])
@@ -318,10 +340,7 @@ def loop_period(
         u_phi, u_vent = drive[0][k], drive[1][k]
     sc[_EXP_PHI], sc[_EXP_VENT] = u_phi, u_vent
     if monitoring:  # the head's stroke from the head sensor and the vehicle's measured acceleration
-        a_rel = reading - (y[_VEHICLE] + car_noise[k, 3])
-        if math.isfinite(a_rel):
-            sc[_KIN_X] += sc[_KIN_V] * dt + 0.5 * a_rel * dt * dt
-            sc[_KIN_V] += a_rel * dt
+        _stroke(sc, reading - (y[_VEHICLE] + car_noise[k, 3]), dt)
     u_phi, u_vent = actuator_fault(fault, fault_state, tk, u_phi, u_vent)
     if ints[_FIRED_K] >= 0:
         u_vent += emergency_vent_area(blocks[_ACT], (k - ints[_FIRED_K]) * dt)

@@ -37,7 +37,7 @@ from ..signals import InputSchedule
 from .period import CONFIG_SLOTS, INT_SLOTS, SCALAR_SLOTS
 
 if TYPE_CHECKING:
-    from ..plant import Plant
+    from ..plant import Plant, PlantInfo
     from ..reference import ReferenceProfile
 
 __all__ = ["FEEDBACKS", "BoundLoop", "LoopProgram", "ProgramLog", "bind"]
@@ -186,6 +186,38 @@ def _estimator(program: LoopProgram, plant: Plant, sensors: SensorParams) -> Est
     return estimator_setup(plant, sensors)
 
 
+def _config(program: LoopProgram, info: PlantInfo, substeps: int) -> FloatArray:
+    """The loop's scalars (:data:`~.period.CONFIG_SLOTS`) for a run on a plant described by ``info``."""
+    values = {
+        "t_start": program.reference.control_start_s,
+        "t_end": program.reference.end_s,
+        "mode": float(program.strategy.mode),
+        "dead_zone": program.strategy.dead_zone_mps2,
+        "vent_ref": program.vent_reference_m2,
+        "feedback": float(FEEDBACKS.index(program.feedback)),
+        "monitoring": float(program.monitor is not None),
+        "bottomed": info.bottomed_thickness_m,
+        "p_ambient": info.ambient_pressure_pa,
+        "dt": info.control_dt_s,
+        "substeps": float(substeps),
+    }
+    return np.array([values[k] for k in CONFIG_SLOTS], dtype=float)
+
+
+def _ints(program: LoopProgram) -> NDArray[np.int64]:
+    """The loop's integer state at the start (:data:`~.period.INT_SLOTS`): nothing tripped, nothing logged."""
+    values = dict.fromkeys(INT_SLOTS, 0)
+    values.update(active=NONE, detect_k=-1, fired_k=-1, guard_k=-1, estimating=int(program.estimates))
+    return np.array([values[k] for k in INT_SLOTS], dtype=np.int64)
+
+
+def _scalars(phi0: float, vent0: float) -> FloatArray:
+    """The loop's float state at the start (:data:`~.period.SCALAR_SLOTS`): the original inputs held and expected."""
+    values = dict.fromkeys(SCALAR_SLOTS, 0.0)
+    values.update(held_phi=phi0, held_vent=vent0, expected_phi=phi0, expected_vent=vent0, stroke_d0=math.nan)
+    return np.array([values[k] for k in SCALAR_SLOTS], dtype=float)
+
+
 def bind(program: LoopProgram, plant: Plant, original: InputSchedule, time_s: FloatArray) -> BoundLoop:
     """``program`` bound to a run of ``plant`` on the instants ``time_s``.
 
@@ -213,7 +245,6 @@ def bind(program: LoopProgram, plant: Plant, original: InputSchedule, time_s: Fl
     n = time_s.size
     dt = plant.info.control_dt_s
     orig_phi, orig_vent = original.sample(time_s)
-    ref = np.interp(time_s, program.reference.time_s, program.reference.accel_mps2)
     est = _estimator(program, plant, sensors)
     valve = program.actuators or ActuatorParams()
     fault_numbers = fault_vector(
@@ -225,37 +256,16 @@ def bind(program: LoopProgram, plant: Plant, original: InputSchedule, time_s: Fl
     )
     monitor = program.monitor.vector(dt) if program.monitor is not None else np.zeros(MONITOR_VECTOR_SIZE)
     second = program.second if program.second.size else program.first
-    config = dict.fromkeys(CONFIG_SLOTS, 0.0)
-    config.update(
-        t_start=program.reference.control_start_s,
-        t_end=program.reference.end_s,
-        mode=float(program.strategy.mode),
-        dead_zone=program.strategy.dead_zone_mps2,
-        vent_ref=program.vent_reference_m2,
-        feedback=float(FEEDBACKS.index(program.feedback)),
-        monitoring=float(program.monitor is not None),
-        bottomed=plant.info.bottomed_thickness_m,
-        p_ambient=plant.info.ambient_pressure_pa,
-        dt=dt,
-        substeps=float(est.substeps),
-    )
-    ints = dict.fromkeys(INT_SLOTS, 0)
-    ints.update(active=NONE, detect_k=-1, fired_k=-1, guard_k=-1, estimating=int(program.estimates))
-    scalars = np.zeros(len(SCALAR_SLOTS))
-    scalars[SCALAR_SLOTS.index("stroke_d0")] = math.nan
-    held = [float(v[0]) for v in (orig_phi, orig_vent)]
-    for name, value in zip(("held_phi", "held_vent", "expected_phi", "expected_vent"), held * 2, strict=True):
-        scalars[SCALAR_SLOTS.index(name)] = value
     return BoundLoop(
         time_s=time_s,
         drive=(
             np.ascontiguousarray(orig_phi, dtype=float),
             np.ascontiguousarray(orig_vent, dtype=float),
-            ref,
+            np.interp(time_s, program.reference.time_s, program.reference.accel_mps2),
             fault.noise(n),
         ),
         car_noise=sensors.noise(n) if program.estimates else np.zeros((n, 4)),
-        config=np.array([config[k] for k in CONFIG_SLOTS], dtype=float),
+        config=_config(program, plant.info, est.substeps),
         blocks=(program.first, second, valve.vector(dt), fault_numbers, monitor, est.params, est.r_diag, est.q_diag),
         states=(
             controller_state(program.first),
@@ -269,10 +279,10 @@ def bind(program: LoopProgram, plant: Plant, original: InputSchedule, time_s: Fl
             np.empty(N_MEAS),
             np.zeros(N_MEAS),
             np.full(dynamics.N_OUTPUTS, np.nan),
-            scalars,
+            _scalars(float(orig_phi[0]), float(orig_vent[0])),
         ),
         cov=initial_covariance(est.p0_diag),
-        ints=np.array([ints[k] for k in INT_SLOTS], dtype=np.int64),
+        ints=_ints(program),
         logs=(np.empty(n), np.empty(n), np.empty(n)),
         log_ints=(np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)),
     )

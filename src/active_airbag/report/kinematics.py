@@ -21,7 +21,7 @@ __all__ = ["draw_kinematics"]
 
 def _embedded(result: SimulationResult) -> tuple[Scenario, np.ndarray]:
     """The scenario and states of an embedded-model run (other plants report no geometry)."""
-    if result.scenario is None or result.states is None:
+    if not isinstance(result.scenario, Scenario) or result.states is None:
         raise ParameterError(f"side views need the embedded model's states; {result.info.name!r} has none")
     return result.scenario, result.states
 

@@ -6,8 +6,9 @@ points run on a Dask cluster (:mod:`.execute`) and their rows stream into
 a Parquet dataset (:mod:`.store`); :mod:`.report` draws the envelope.
 """
 
+from .columns import FIGURE_COLUMNS, KEY_COLUMNS
 from .execute import StudyOutcome, run_study
-from .rows import FIGURE_COLUMNS, KEY_COLUMNS, run_point
+from .rows import run_point
 from .spec import BUILTIN_STUDIES, CRASH_MODES, RunPoint, StudySpec, apply_point, load_study, study_points
 from .store import StudyStore, read_results
 

@@ -10,88 +10,22 @@ from __future__ import annotations
 
 import hashlib
 import time
-from dataclasses import fields
 from typing import Any
 
 from ..crash.model import CrashModel
 from ..errors import AirbagError, ParameterError, SimulationDivergedError
-from ..evaluation import CrashSummary, InjuryTable, summarize
+from ..evaluation import CrashSummary, summarize
 from ..plant import SimulationResult
+from .columns import CONTROL_TYPES, FIGURE_COLUMNS, FIGURE_TYPES, KEY_COLUMNS, RATIOS
 from .spec import FMU_AXIS_PREFIX, RunPoint, StudySpec, apply_point
 
 __all__ = [
-    "CONTROL_TYPES",
-    "FIGURE_COLUMNS",
-    "KEY_COLUMNS",
     "run_batch",
     "run_key",
     "run_key_of_point",
     "run_point",
     "schema",
 ]
-
-KEY_COLUMNS = ("occupant", "seat", "impact_speed_kmh", "fault", "strategy", "reference", "run_key", "status", "error")
-"""Columns every row has, whatever the axes (``fault``: the scenario's fault kind, ``none`` without one)."""
-
-
-def _figure_types() -> dict[str, str]:
-    out: dict[str, str] = {}
-    for f in fields(CrashSummary):
-        if f.name == "injury":
-            continue
-        name = f.name[:-2] + "_ms" if f.name.endswith("_s") else f.name
-        out[name] = "bool" if f.type == "bool" else "float"
-    for f in fields(InjuryTable):
-        if f.name == "limits":
-            continue
-        out[f.name] = {"bool": "bool", "str | None": "string"}.get(str(f.type), "float")
-    for name in _RATIOS:
-        out[f"{name}_ratio"] = "float"
-    out.update(CONTROL_TYPES)
-    return out
-
-
-CONTROL_TYPES = {
-    "conventional_hic36": "float",
-    "reference_hic36": "float",
-    "reference_plateau_mps2": "float",
-    "reference_limited_by": "string",
-    "control_start_ms": "float",
-    "tracking_in_band_percent": "float",
-    "fault_magnitude": "float",
-    "fault_onset_ms": "float",
-    "feedback": "string",
-    "estimate_error_rms_mps2": "float",
-    "estimate_error_peak_mps2": "float",
-    "detected": "bool",
-    "t_detect_ms": "float",
-    "monitor_reason": "string",
-    "fallback": "string",
-    "t_emergency_vent_ms": "float",
-    "t_stop_guard_ms": "float",
-}
-"""The figures of a controlled run's own (empty for the conventional airbag): the conventional airbag's HIC36
-on the same crash, the reference's perfect-tracking HIC36, its plateau and what limits it, the tracking; the
-scenario's fault (magnitude SI, onset), what the loop fed back, its estimate's error against the true head
-acceleration, whether, when and why its monitor tripped and where it fell back, and when it fired the
-emergency vent and its stop guard first acted
-(:class:`~active_airbag.loop.single.SupervisionOutcome`)."""
-
-
-_RATIOS = (
-    "hic15",
-    "chest_3ms_clip_mps2",
-    "chest_deflection_m",
-    "neck_tension_n",
-    "neck_compression_n",
-    "femur_n",
-    "nij",
-)
-
-FIGURE_TYPES = _figure_types()
-"""Every figure column (the ``airbag simulate --json`` names, ``*_ratio`` = criterion / the dummy's limit)."""
-
-FIGURE_COLUMNS = tuple(FIGURE_TYPES)
 
 
 def run_key(spec: StudySpec, point: RunPoint, text: str | None) -> str:
@@ -145,7 +79,7 @@ def _figures(summary: CrashSummary) -> dict[str, Any]:
     assert isinstance(limits, dict)
     ratios = limits["ratios"]
     out = {k: data.get(k) for k in FIGURE_TYPES if not k.endswith("_ratio") and k not in CONTROL_TYPES}
-    out.update({f"{k}_ratio": ratios.get(k) for k in _RATIOS})
+    out.update({f"{k}_ratio": ratios.get(k) for k in RATIOS})
     return out
 
 

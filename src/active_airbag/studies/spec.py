@@ -476,7 +476,7 @@ def with_controllers(spec: StudySpec) -> StudySpec:
 
 
 def _outputs(value: Any) -> tuple[str, ...] | None:
-    from .rows import FIGURE_COLUMNS
+    from .columns import FIGURE_COLUMNS
 
     if value is None:
         return None

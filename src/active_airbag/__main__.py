@@ -1,0 +1,7 @@
+"""``python -m active_airbag ...``: the ``airbag`` command."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())
