@@ -15,6 +15,7 @@ from pathlib import Path
 import pdoc
 import pdoc.render
 
+
 def modules() -> list[str]:
     """The package's face and every public module under it (none whose name starts with ``_``).
 
