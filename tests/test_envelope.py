@@ -12,7 +12,7 @@ import pytest
 from active_airbag.cli import main
 from active_airbag.crash.layout import Output, Param
 from active_airbag.crash.model import CrashModel, pack_parameters
-from active_airbag.crash.occupants import FEMUR_50M_M, OCCUPANTS, face_x0, length_scale, scaled_occupant, with_occupant
+from active_airbag.crash.occupants import FEMUR_50M_M, OCCUPANTS, length_scale, scaled_occupant, with_occupant
 from active_airbag.crash.parameters import SEAT_POSITIONS, OccupantParams, SeatParams
 from active_airbag.crash.pulse import BarrierPulse, vehicle_motion
 from active_airbag.errors import ParameterError
@@ -59,7 +59,7 @@ def test_a_preset_sits_in_the_same_car(key):
     s = with_occupant(BASE, key)
     p0, p = pack_parameters(BASE), pack_parameters(s)
     assert p[Param.WHEEL_X] == pytest.approx(p0[Param.WHEEL_X])  # the wheel has not moved relative to the H-point
-    assert face_x0(s.occupant) + s.wheel.initial_distance_m == pytest.approx(p0[Param.WHEEL_X])
+    assert s.occupant.initial_face_x_m + s.wheel.initial_distance_m == pytest.approx(p0[Param.WHEEL_X])
     bolster = FEMUR_50M_M * length_scale(key) + s.occupant.knee_gap_m
     assert bolster == pytest.approx(FEMUR_50M_M + BASE.occupant.knee_gap_m)
     assert (s.belt, s.airbag, s.pulse) == (BASE.belt, BASE.airbag, BASE.pulse)

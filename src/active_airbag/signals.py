@@ -39,6 +39,7 @@ __all__ = [
     "Output",
     "VehicleMotion",
     "crash_pulse_from_samples",
+    "output_column",
     "pulse_warnings",
     "vehicle_motion",
 ]
@@ -110,6 +111,11 @@ OUTPUT_UNITS = {
     Output.CHEST_V: "mps",
     Output.BELT_PAYOUT: "m",
 }
+
+
+def output_column(which: Output) -> str:
+    """The name of an output's column in every table the toolkit writes: its name and unit (``pressure_pa``)."""
+    return f"{which.name.lower()}_{OUTPUT_UNITS[which]}"
 
 
 def _check_signal(name: str, values: FloatArray) -> None:

@@ -16,7 +16,7 @@ same functions instead of repeating them:
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from .controllers.design import (
@@ -30,15 +30,27 @@ from .controllers.design import (
 from .controllers.discrete import AntiWindup
 from .controllers.monitor import MonitorParams
 from .controllers.pq import PqPoint, pq_analysis
-from .controllers.strategies import DualStrategy, ErrorSwitching, OutputSwitching, Parallel
+from .controllers.strategies import (
+    DUAL_STRATEGIES,
+    DualStrategy,
+    ErrorSwitching,
+    InflatorOnly,
+    OutputSwitching,
+    Parallel,
+    Strategy,
+    VentOnly,
+)
 from .crash.actuators import plant_actuators
+from .crash.model import CrashModel
+from .errors import ParameterError
 from .evaluation import CrashSummary, summarize
 from .loop.dual import DeadZoneSweep, DualInputLoop, DualInputResult, run_dual_input, sweep_dead_zone
 from .loop.single import ClosedLoopResult, LtiLoopResult, SingleInputLoop, run_single_input, simulate_lti
 from .plant import Plant, SimulationResult
-from .reference import ReferenceProfile, design_reference
-from .sysid import superposition_check
+from .reference import ReferenceDesign, ReferenceProfile, ReferenceSource, design_reference
+from .sysid import Identification, identify, superposition_check
 from .sysid.experiments import Superposition
+from .sysid.realization import Method
 
 __all__ = [
     "CHANNELS",
@@ -359,4 +371,152 @@ def run_thesis(plant: Plant, *, progress: Progress | None = None, total_stages: 
         parallel=parallel,
         error_switching=error,
         output_switching=output,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class ControlledCrash:
+    """A crash under a designed loop (``airbag simulate --controller``).
+
+    Attributes
+    ----------
+    loop : ClosedLoopResult
+        The run, its summary and the loop's figures.
+    figures : dict
+        Its JSON figures: the single-input loop's, or the dual-input run's with its strategy, overlap and switches.
+    """
+
+    loop: ClosedLoopResult
+    figures: dict[str, object]
+
+
+def control_crash(
+    plant: Plant,
+    strategy: Strategy,
+    *,
+    reference: ReferenceSource | None = None,
+    reference_design: ReferenceDesign | None = None,
+    anti_windup: AntiWindup | None = None,
+    feedback: str = "head",
+    monitor: MonitorParams | None = None,
+    target_bandwidth_hz: float = 200.0,
+    automatic_tuning: bool = True,
+) -> ControlledCrash:
+    """Design the controllers ``strategy`` needs on ``plant``'s own crash, and run the loop on it.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant: its original crash is the design crash and the one run.
+    strategy : Strategy
+        One input (:class:`~.controllers.strategies.InflatorOnly`, :class:`~.controllers.strategies.VentOnly`)
+        or both under a dual strategy.
+    reference : ReferenceSource, optional
+        Where the reference comes from, with its own design (:class:`~.reference.CausalReference`
+        needs the embedded model); by default :func:`~.reference.design_reference` on the whole crash.
+    reference_design : ReferenceDesign, optional
+        The default reference's design (its scale); the thesis's by default.
+    anti_windup : AntiWindup, optional
+        A single-input loop's anti-windup; the integrator reset by default.
+    feedback, monitor
+        As in :func:`input_loop`.
+    target_bandwidth_hz, automatic_tuning
+        As in :func:`~.controllers.design.design_inputs`.
+
+    Returns
+    -------
+    ControlledCrash
+        The run and its JSON figures.
+    """
+    baseline = plant.simulate()
+    if reference is None:
+        profile = design_reference(baseline, reference_design or ReferenceDesign())
+    elif isinstance(plant, CrashModel):
+        profile = reference.reference(plant, baseline)
+    else:
+        raise ParameterError(
+            f"reference = {type(reference).__name__}: needs the embedded model (it predicts the crash with it), "
+            f"not the plant {plant.info.name!r}"
+        )
+    single = isinstance(strategy, (InflatorOnly, VentOnly))
+    names = (["inflator"] if isinstance(strategy, InflatorOnly) else ["vent"]) if single else ["inflator", "vent"]
+    designs = design_inputs(
+        plant, names, baseline=baseline, target_bandwidth_hz=target_bandwidth_hz, automatic_tuning=automatic_tuning
+    )
+    if not isinstance(strategy, DUAL_STRATEGIES):
+        loop = run_input_loop(
+            plant, designs[names[0]], profile, anti_windup=anti_windup, feedback=feedback, monitor=monitor
+        )
+        return ControlledCrash(loop=loop, figures=loop.to_json())
+    dual = run_dual(plant, designs["inflator"], designs["vent"], profile, strategy, feedback=feedback, monitor=monitor)
+    return ControlledCrash(loop=dual.loop, figures=dual.to_json())
+
+
+@dataclass(frozen=True, eq=False)
+class InputIdentifications:
+    """Both inputs identified on a plant (``airbag identify``).
+
+    Attributes
+    ----------
+    baseline : SimulationResult
+        The plant's original crash, around which the steps were taken.
+    identifications : dict of str to Identification
+        Each input's models, by name.
+    superposition : Superposition
+        The superposition check of both inputs' steps together.
+    """
+
+    baseline: SimulationResult
+    identifications: dict[str, Identification]
+    superposition: Superposition
+
+    def to_json(self) -> dict[str, object]:
+        """Each input's models (one row per operating point) and the superposition error [%]."""
+        out: dict[str, object] = {name: [m.to_json() for m in i.models] for name, i in self.identifications.items()}
+        out["superposition_error_percent"] = round(self.superposition.error_percent, 4)
+        return out
+
+
+def identify_inputs(
+    plant: Plant,
+    names: Sequence[str],
+    *,
+    order: int | None = None,
+    method: Method = "hankel",
+    progress: Callable[[str], Callable[[int, int], None] | None] | None = None,
+) -> InputIdentifications:
+    """Identify each input in ``names`` on ``plant`` around its original crash, and check superposition.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant.
+    names : sequence of str
+        The inputs, keys of :data:`~.controllers.design.CHANNELS`.
+    order : int, optional
+        The models' order; chosen from the singular values by default.
+    method : str
+        The realization method, ``"hankel"`` or ``"era"``.
+    progress : callable, optional
+        Given an input's name, a callable ``(done, total)`` for its experiments.
+
+    Returns
+    -------
+    InputIdentifications
+        The baseline, each input's models and the superposition check.
+    """
+    baseline = plant.simulate()
+    found = {
+        name: identify(
+            plant,
+            CHANNELS[name],
+            order=order,
+            method=method,
+            progress=progress(name) if progress is not None else None,
+            baseline=baseline,
+        )
+        for name in names
+    }
+    return InputIdentifications(
+        baseline=baseline, identifications=found, superposition=superposition_check(plant, baseline=baseline)
     )

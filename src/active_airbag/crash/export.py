@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .layout import OUTPUT_UNITS, Output
+from ..signals import Output, output_column
 from .model import SimulationResult
 
 __all__ = ["timeseries_columns", "write_timeseries_csv"]
@@ -17,7 +17,7 @@ def timeseries_columns(result: SimulationResult) -> dict[str, np.ndarray]:
     """Named columns, SI, the unit in each name (``t_s``, ``head_accel_mps2``, ...)."""
     cols: dict[str, np.ndarray] = {"t_s": result.time_s}
     for o in Output:
-        cols[f"{o.name.lower()}_{OUTPUT_UNITS[o]}"] = result.output(o)
+        cols[output_column(o)] = result.output(o)
     cols["head_accel_sensor_mps2"] = result.sensor_head_accel_mps2
     cols["inflator_kg_per_s"] = result.inflator_kg_per_s
     cols["vent_area_m2"] = result.vent_area_m2

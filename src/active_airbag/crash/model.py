@@ -28,6 +28,7 @@ from ..plant import (
     simulate_stepwise,
 )
 from . import dynamics
+from .gas import choke_factor, critical_pressure_ratio
 from .inputs import InputSchedule, original_inputs, schedule_warnings
 from .layout import Output, Param, State
 from .pulse import CrashPulse, VehicleMotion, pulse_warnings, vehicle_motion
@@ -48,12 +49,6 @@ def _belt_lengths(s: Scenario) -> tuple[float, float]:
     shoulder = math.hypot(d_ring_x - cx, b.d_ring_z_m - cz) + math.hypot(b.buckle_x_m - cx, b.buckle_z_m - cz)
     lap = math.hypot(b.lap_anchor_x_m - b.pelvis_front_m, b.lap_anchor_z_m)
     return shoulder, lap
-
-
-def _face_x0(s: Scenario) -> float:
-    o = s.occupant
-    t0, h0 = o.initial_torso_angle_rad, o.initial_head_angle_rad
-    return o.neck_base_distance_m * math.sin(t0) + o.head_cg_distance_m * math.sin(h0) + o.face_offset_m * math.cos(h0)
 
 
 def _chest_x0(s: Scenario) -> float:
@@ -130,7 +125,7 @@ def pack_parameters(s: Scenario) -> FloatArray:
     p[Param.C_UNFOLD], p[Param.C_SLAP] = a.unfolding_damping_ns_per_m, a.slap_damping_ns_per_m
     p[Param.K_RAMP], p[Param.C_RAMP] = o.seat_ramp_stiffness_n_per_m, o.seat_ramp_damping_ns_per_m
     p[Param.VENT_CD], p[Param.LEAK_AREA] = a.vent_discharge_coefficient, a.leak_area_m2
-    p[Param.WHEEL_X] = _face_x0(s) + s.initial_head_wheel_distance_m
+    p[Param.WHEEL_X] = o.initial_face_x_m + s.initial_head_wheel_distance_m
     p[Param.WHEEL_X_CHEST] = _chest_x0(s) + w.initial_chest_distance_m - shift
     p[Param.BAG_CHEST_HEIGHT], p[Param.CONDYLE] = o.bag_chest_height_m, o.condyle_distance_m
     p[Param.K_THORAX], p[Param.BELT_STERNUM] = o.thorax_stiffness_n_per_m, o.belt_sternum_share
@@ -140,9 +135,8 @@ def pack_parameters(s: Scenario) -> FloatArray:
     if not s.seat.belted:  # no webbing on the occupant: no belt force, nothing to pull in
         for k in (Param.K_SHOULDER, Param.C_SHOULDER, Param.K_LAP, Param.C_LAP, Param.PRETENSIONER_PULL):
             p[k] = 0.0
-    gam = gas.heat_capacity_ratio
-    p[Param.CRITICAL_RATIO] = (2.0 / (gam + 1.0)) ** (gam / (gam - 1.0))
-    p[Param.CHOKE_FACTOR] = (2.0 / (gam + 1.0)) ** ((gam + 1.0) / (2.0 * (gam - 1.0)))
+    p[Param.CRITICAL_RATIO] = critical_pressure_ratio(gas.heat_capacity_ratio)
+    p[Param.CHOKE_FACTOR] = choke_factor(gas.heat_capacity_ratio)
     return p
 
 

@@ -40,7 +40,6 @@ from .scenario import Scenario
 __all__ = [
     "OCCUPANTS",
     "OccupantPreset",
-    "face_x0",
     "length_scale",
     "occupant_preset",
     "scaled_occupant",
@@ -202,12 +201,6 @@ def scaled_occupant(key: str, reference: OccupantParams | None = None) -> Occupa
     return dataclasses.replace(ref, **changes)  # type: ignore[arg-type]
 
 
-def face_x0(o: OccupantParams) -> float:
-    """The face's x at t = 0, from the H-point [m]."""
-    t0, h0 = o.initial_torso_angle_rad, o.initial_head_angle_rad
-    return o.neck_base_distance_m * math.sin(t0) + o.head_cg_distance_m * math.sin(h0) + o.face_offset_m * math.cos(h0)
-
-
 def length_scale(key: str) -> float:
     """lambda_L of preset ``key`` against the 50th male (sitting-height ratio)."""
     return occupant_preset(key).sitting_height_m / _REFERENCE.sitting_height_m
@@ -224,7 +217,7 @@ def with_occupant(scenario: Scenario, key: str) -> Scenario:
     """
     old = scenario.occupant
     new = _scaled_default(key)  # frozen: one per preset and process
-    distance = scenario.wheel.initial_distance_m + face_x0(old) - face_x0(new)
+    distance = scenario.wheel.initial_distance_m + old.initial_face_x_m - new.initial_face_x_m
     knee_gap = old.knee_gap_m + FEMUR_50M_M * (length_scale(old.preset) - length_scale(key))
     return dataclasses.replace(
         scenario,

@@ -114,6 +114,16 @@ class OccupantParams:
         """Mass carried by the seat [kg]."""
         return self.pelvis_mass_kg + self.torso_mass_kg + self.head_mass_kg
 
+    @property
+    def initial_face_x_m(self) -> float:
+        """The face's forward position at t = 0, from the H-point, in the seated posture [m]."""
+        t0, h0 = self.initial_torso_angle_rad, self.initial_head_angle_rad
+        return (
+            self.neck_base_distance_m * math.sin(t0)
+            + self.head_cg_distance_m * math.sin(h0)
+            + self.face_offset_m * math.cos(h0)
+        )
+
 
 @dataclass(frozen=True, kw_only=True)
 class BeltParams:

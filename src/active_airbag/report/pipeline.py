@@ -34,7 +34,7 @@ from ..parallel import single_threaded_blas
 from ..plant import Plant, SimulationResult
 from ..plots import FigureJob, Margins, new_figure, plot_crash, render_figures, save_figure
 from ..reference import ReferenceProfile
-from ..signals import Output
+from ..signals import Output, output_column
 from ..sysid.plots import FIGURE_NAMES as IDENTIFICATION_FIGURES
 from ..sysid.plots import identification_figure_jobs
 from ..workflow import THESIS_STAGES, THESIS_VENT_REFERENCE_SCALE, ThesisRun, run_dual, run_thesis
@@ -87,12 +87,12 @@ def _csv(path: Path, sim: SimulationResult, reference: np.ndarray | None, accel:
     a = sim.head_accel_mps2 if accel is None else accel
     cols = {
         "t_s": sim.time_s,
-        "head_accel_mps2": a,
+        output_column(Output.HEAD_ACCEL): a,
         "reference_mps2": reference if reference is not None else np.full_like(a, np.nan),
         "inflator_kg_per_s": sim.inflator_kg_per_s,
         "vent_area_m2": sim.vent_area_m2,
-        "head_wheel_distance_m": sim.output(Output.HEAD_WHEEL_DISTANCE),
-        "bag_pressure_pa": sim.output(Output.PRESSURE),
+        output_column(Output.HEAD_WHEEL_DISTANCE): sim.output(Output.HEAD_WHEEL_DISTANCE),
+        output_column(Output.PRESSURE): sim.output(Output.PRESSURE),
     }
     rows = np.column_stack(list(cols.values()))
     header = ",".join(cols)

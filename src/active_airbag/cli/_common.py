@@ -1,0 +1,220 @@
+"""What the commands share: the parser, the plant and output options, number types, progress lines."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, NoReturn
+
+from ..constants import GRAVITY_MPS2
+from ..crash.model import CrashModel
+from ..errors import InputFileError
+from ..evaluation import CrashSummary
+from ..outputs import OutputFolder
+from ..scenarios import resolve_scenario
+
+if TYPE_CHECKING:
+    from ..controllers.design import InputDesign
+    from ..plant import Plant, SimulationResult
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def crash_table(summary: CrashSummary) -> str:
+    def ms(v: float | None) -> str:
+        return "-" if v is None else f"{v * 1e3:.1f} ms"
+
+    rows = [
+        ("HIC36", f"{summary.hic36:.0f}  ({summary.hic36_t1_s * 1e3:.1f}-{summary.hic36_t2_s * 1e3:.1f} ms)"),
+        ("HIC15", f"{summary.hic15:.0f}  (AIS3+ risk {summary.head_ais3_risk * 100:.1f} %)"),
+        ("peak head deceleration", f"{summary.peak_head_decel_mps2:.0f} m/s^2 at {ms(summary.t_peak_s)}"),
+        ("head-bag contact from", ms(summary.contact_onset_s)),
+        ("unfolding slap", ms(summary.slap_time_s)),
+        (
+            "closest to the wheel",
+            f"{summary.min_head_wheel_distance_m * 1e3:.0f} mm at {ms(summary.t_min_distance_s)}",
+        ),
+        ("wheel contact", "yes at " + ms(summary.wheel_contact_time_s) if summary.wheel_contact else "no"),
+        ("crash over", ms(summary.crash_over_s)),
+        ("chest 3 ms clip", f"{summary.chest_3ms_clip_mps2 / GRAVITY_MPS2:.1f} g"),
+        ("peak shoulder belt force", f"{summary.peak_belt_force_n / 1e3:.2f} kN"),
+        ("peak bag pressure (gauge)", f"{summary.peak_bag_pressure_pa / 1e3:.1f} kPa"),
+    ]
+    inj = summary.injury
+    lim = inj.limits
+
+    def vs(value: float | None, limit: float, scale: float, unit: str, digits: int = 0) -> str:
+        if value is None:
+            return "-"
+        return f"{value * scale:.{digits}f} {unit}  ({value / limit * 100:.0f} % of {limit * scale:.{digits}f})"
+
+    rows += [
+        ("bottoming out", "yes" if inj.bottoming_out else "no"),
+        ("chest deflection", vs(inj.chest_deflection_m, lim.chest_deflection_m, 1e3, "mm")),
+        ("neck tension", vs(inj.neck_tension_n, lim.neck_tension_n, 1.0, "N")),
+        ("neck compression", vs(inj.neck_compression_n, lim.neck_compression_n, 1.0, "N")),
+        ("neck moment (condyle)", "-" if inj.neck_moment_nm is None else f"{inj.neck_moment_nm:.0f} N m"),
+        ("Nij", "-" if inj.nij is None else f"{inj.nij:.2f}  ({inj.nij_combination}; limit {lim.nij:.1f})"),
+        ("femur force", vs(inj.femur_n, lim.femur_n, 1.0, "N")),
+        (
+            "femur loading rate",
+            "-" if inj.femur_loading_rate_n_per_s is None else f"{inj.femur_loading_rate_n_per_s / 1e3:.0f} N/ms",
+        ),
+        ("peak lap belt force", "-" if inj.lap_belt_n is None else f"{inj.lap_belt_n / 1e3:.2f} kN"),
+        ("limits", f"{lim.dummy}: {lim.source}"),
+    ]
+    width = max(len(r[0]) for r in rows)
+    return "\n".join(f"{name:<{width}}  {value}" for name, value in rows)
+
+
+def plant_of(args: argparse.Namespace) -> Plant:
+    """The plant of a command: ``--plant model.fmu``, or the embedded model of ``--scenario``."""
+    if getattr(args, "plant_mapping", None) and not getattr(args, "plant", None):
+        raise InputFileError("--plant-mapping needs --plant: it maps an FMU's variables")
+    if getattr(args, "plant", None):
+        if args.scenario:
+            raise InputFileError("--plant and --scenario exclude each other: an FMU carries its own model")
+        from ..fmi import FmuPlant, load_mapping
+
+        mapping = load_mapping(args.plant_mapping) if args.plant_mapping else None
+        return FmuPlant(args.plant, mapping)
+    return CrashModel(resolve_scenario(args.scenario))
+
+
+def warn(warnings: Sequence[str]) -> None:
+    """Each warning of a run as one line on stderr."""
+    for line in warnings:
+        print(f"airbag: warning: {line}", file=sys.stderr)
+
+
+def output_folder(args: argparse.Namespace, names: Sequence[str]) -> OutputFolder | None:
+    """The ``--out`` folder of a command, checked before the run (see :mod:`active_airbag.outputs`)."""
+    if args.out is None:
+        return None
+    return OutputFolder.open(args.out, names, force=args.force, replace_foreign=args.replace_foreign)
+
+
+def designs_of(
+    model: Plant, names: Sequence[str], args: argparse.Namespace, baseline: SimulationResult
+) -> dict[str, InputDesign]:
+    from ..workflow import design_inputs
+
+    return design_inputs(
+        model, names, baseline=baseline, target_bandwidth_hz=args.bandwidth, automatic_tuning=not args.no_tune
+    )
+
+
+class ProgressBar:
+    """A one-line progress bar on stderr (only when it is a terminal, or forced)."""
+
+    def __init__(self, label: str, *, enabled: bool) -> None:
+        self.label = label
+        self.enabled = enabled
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled:
+            return
+        width = 30
+        filled = int(width * done / max(total, 1))
+        sys.stderr.write(f"\r{self.label:<10} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}")
+        if done >= total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+class StageBar:
+    """Progress of the stages of ``airbag reproduce`` on stderr."""
+
+    def __init__(self, *, enabled: bool) -> None:
+        self.enabled = enabled
+
+    def __call__(self, label: str, done: int, total: int) -> None:
+        if self.enabled:
+            width = 30
+            filled = int(width * done / total)
+            sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {label:<34}")
+            if done >= total:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+class StudyProgress:
+    """runs done / failed / per second / ETA on one stderr line (a terminal), or a line every 5 s."""
+
+    def __init__(self, *, enabled: bool, tty: bool) -> None:
+        self.enabled, self.tty, self.last = enabled, tty, -1e9
+
+    def __call__(self, done: int, failed: int, total: int, elapsed: float) -> None:
+        if not self.enabled or (not self.tty and elapsed - self.last < 5.0 and done < total):
+            return
+        self.last = elapsed
+        rate = done / elapsed if elapsed > 0 else 0.0
+        eta = (total - done) / rate if rate > 0 else float("nan")
+        width = 30
+        filled = int(width * done / max(total, 1))
+        line = (
+            f"sweep [{'#' * filled}{'.' * (width - filled)}] {done}/{total} runs, {failed} failed, "
+            f"{rate:.0f}/s, ETA {eta:.0f} s"
+        )
+        sys.stderr.write(("\r" + line) if self.tty else line + "\n")
+        if self.tty and done >= total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def number(
+    what: str, low: float, high: float, *, low_open: bool = False, high_open: bool = False
+) -> Callable[[str], float]:
+    """An argparse type: a finite number in the range, else one line saying ``what`` it must be."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        above = value > low if low_open else value >= low
+        below = value < high if high_open else value <= high
+        if not (math.isfinite(value) and above and below):
+            raise argparse.ArgumentTypeError(f"{text!r}: must be {what}")
+        return value
+
+    return parse
+
+
+bandwidth_hz = number("a finite frequency > 0 [Hz]", 0.0, math.inf, low_open=True, high_open=True)
+"""``--bandwidth`` (the Nyquist limit is checked by the design)."""
+
+
+dead_zone_g = number("a dead zone in [0, 20] g", 0.0, 20.0)
+"""``--dead-zone-g``."""
+
+
+onset_ms = number("an onset in [0, 300) ms", 0.0, 300.0, high_open=True)
+"""``--onset-ms`` (checked against the crash by the scenario)."""
+
+
+def output_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--force", action="store_true", help="write beside files in --out that are not the toolkit's (never replaced)"
+    )
+    parser.add_argument(
+        "--replace-foreign",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="a file in --out that is not the toolkit's but may be replaced (repeatable)",
+    )
+
+
+def plant_options(parser: argparse.ArgumentParser) -> None:
+    """--scenario, or --plant with its --plant-mapping: what a command runs on (:func:`plant_of`)."""
+    parser.add_argument("--scenario", help="registry name or scenario .toml file (default: the thesis baseline)")
+    parser.add_argument(
+        "--plant", help="an FMU (FMI 2.0 or 3.0 co-simulation, e.g. from export-fmu) instead of the embedded model"
+    )
+    parser.add_argument("--plant-mapping", help="TOML mapping an external FMU's variables (see active_airbag.fmi)")

@@ -1,0 +1,224 @@
+"""``simulate``, ``scenarios``, ``export-scenario``, ``export-fmu``, ``occupants``: one crash and its inputs."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+from typing import TYPE_CHECKING
+
+from ..constants import GRAVITY_MPS2
+from ..crash.inputs import load_inputs_csv
+from ..crash.model import CrashModel
+from ..errors import InputFileError
+from ..evaluation import summarize
+from ..scenarios import get_scenario, resolve_scenario, scenario_keys
+from ._common import (
+    bandwidth_hz,
+    crash_table,
+    dead_zone_g,
+    output_folder,
+    output_options,
+    plant_of,
+    plant_options,
+    warn,
+)
+
+if TYPE_CHECKING:
+    from ..loop.single import ClosedLoopResult
+    from ..plant import Plant
+
+
+CONTROLLERS = ("inflator", "vent", "parallel", "error-switching", "output-switching")
+"""``simulate --controller``: one input (thesis chapter 3), or both under a strategy (chapter 4)."""
+
+
+def _closed_loop(model: Plant, args: argparse.Namespace) -> tuple[ClosedLoopResult, dict[str, object]]:
+    """The controlled crash of ``simulate --controller`` and its JSON figures (:func:`~..workflow.control_crash`)."""
+    from ..controllers import BackCalculation, IntegratorReset
+    from ..controllers.monitor import MonitorParams
+    from ..controllers.strategies import ErrorSwitching, InflatorOnly, OutputSwitching, Parallel, Strategy, VentOnly
+    from ..reference import CausalReference, ReferenceDesign
+    from ..workflow import control_crash
+
+    if args.reference == "causal" and not isinstance(model, CrashModel):
+        raise InputFileError("--reference causal needs the embedded model (it predicts the crash with it)")
+    if (args.feedback != "head" or args.monitor) and not isinstance(model, CrashModel):
+        raise InputFileError("--feedback estimated and --monitor need the embedded model (the estimator's model)")
+    dead_zone = args.dead_zone_g * GRAVITY_MPS2
+    strategies: dict[str, Strategy] = {
+        "inflator": InflatorOnly(),
+        "vent": VentOnly(),
+        "parallel": Parallel(),
+        "error-switching": ErrorSwitching(dead_zone),
+        "output-switching": OutputSwitching(dead_zone),
+    }
+    design = ReferenceDesign(scale=args.reference_scale)
+    run = control_crash(
+        model,
+        strategies[args.controller],
+        reference=CausalReference(design=design) if args.reference == "causal" else None,
+        reference_design=design,
+        anti_windup=BackCalculation() if args.anti_windup == "back-calculation" else IntegratorReset(),
+        feedback=args.feedback,
+        monitor=MonitorParams() if args.monitor else None,
+        target_bandwidth_hz=args.bandwidth,
+        automatic_tuning=not args.no_tune,
+    )
+    return run.loop, {"controller": args.controller, "reference": args.reference, **run.figures}
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    model = plant_of(args)
+    if args.controller and args.inputs:
+        raise InputFileError("--inputs and --controller exclude each other: a controller sets the inputs")
+    if not args.controller and (args.monitor or args.feedback != "head"):
+        flag = "--monitor" if args.monitor else f"--feedback {args.feedback}"
+        raise InputFileError(f"{flag} needs --controller: it is what a controlled loop feeds back or watches")
+    inputs = load_inputs_csv(args.inputs, interpolation=args.interpolation) if args.inputs else None
+    from ..crashtest import ev5_files, isomme_files, write_ev5, write_isomme
+
+    data_files = {"csv": ["timeseries.csv"], "iso-mme": isomme_files(), "ev5": ev5_files()}[args.format]
+    out = output_folder(args, [*data_files, "crash.png"])
+    with out or contextlib.nullcontext():
+        extra: dict[str, object] = {}
+        loop_result = None
+        if args.controller:
+            loop_result, extra = _closed_loop(model, args)
+            result, summary = loop_result.simulation, loop_result.summary
+        else:
+            result = model.simulate(inputs)
+            summary = summarize(result)
+        if out is not None:
+            from ..crash.export import write_timeseries_csv
+            from ..plots import plot_crash
+
+            if args.format == "csv":
+                write_timeseries_csv(result, out.staging / "timeseries.csv")
+            elif args.format == "iso-mme":
+                write_isomme(result, out.staging)
+            else:
+                write_ev5(result, out.staging)
+            ref_curve = None
+            if loop_result is not None:
+                ref_curve = (loop_result.reference.time_s, loop_result.reference.accel_mps2)
+            plot_crash(result, out.staging / "crash.png", reference=ref_curve)
+    warn(result.warnings)
+    if args.json:
+        print(
+            json.dumps(
+                {"scenario": model.info.name, **summary.to_json(), **extra, "warnings": list(result.warnings)}, indent=2
+            )
+        )
+    else:
+        print(f"scenario: {model.info.name}" + (f", {args.controller} control" if args.controller else ""))
+        print(crash_table(summary))
+        if extra:
+            print(f"tracking in the 6 % band (45-90 ms): {extra['tracking_in_band_percent']:.1f} %")
+        if out is not None:
+            written = {
+                "csv": "timeseries.csv",
+                "iso-mme": f"an ISO-MME test ({data_files[0]}, Channel/)",
+                "ev5": f"an EV5 test ({data_files[0]}, {len(data_files) - 1} curves)",
+            }[args.format]
+            print(f"wrote {written} and crash.png into {out.path}")
+    return 0
+
+
+def _cmd_scenarios(args: argparse.Namespace) -> int:
+    del args
+    for key in scenario_keys():
+        print(f"{key:<28} {get_scenario(key).description}")
+    return 0
+
+
+def _cmd_export_scenario(args: argparse.Namespace) -> int:
+    from ..scenarios import write_scenario
+
+    path = write_scenario(resolve_scenario(args.scenario), args.file, overwrite=args.force)
+    print(f"wrote {path}")
+    return 0
+
+
+def _cmd_export_fmu(args: argparse.Namespace) -> int:
+    from ..fmi import export_fmu
+
+    path = export_fmu(resolve_scenario(args.scenario), args.file, overwrite=args.force)
+    print(f"wrote {path} (FMI 2.0 co-simulation; needs the active-airbag package where it runs)")
+    return 0
+
+
+def _cmd_occupants(args: argparse.Namespace) -> int:
+    from ..crash.occupants import OCCUPANTS
+
+    del args
+    print(f"{'preset':<10} {'mass [kg]':>9} {'sitting [m]':>11} {'stature [m]':>11}  label; source")
+    for p in OCCUPANTS.values():
+        print(f"{p.key:<10} {p.mass_kg:9.1f} {p.sitting_height_m:11.3f} {p.stature_m:11.3f}  {p.label}; {p.source}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the parsers of ``simulate``, ``scenarios``, ``export-scenario``, ``export-fmu``, ``occupants``."""
+    sim = sub.add_parser("simulate", help="run a crash and print its headline figures")
+    plant_options(sim)
+    sim.add_argument("--inputs", help="CSV with t_s, inflator_kg_per_s, vent_area_m2 (replaces the original inputs)")
+    sim.add_argument(
+        "--interpolation", choices=("linear", "hold"), default="linear", help="how --inputs is read between rows"
+    )
+    sim.add_argument("--out", help="folder for timeseries.csv and crash.png")
+    sim.add_argument(
+        "--format",
+        choices=["csv", "iso-mme", "ev5"],
+        default="csv",
+        help="--out data: timeseries.csv, an ISO-MME test (airbag.mme, Channel/) or an EV5 test (airbag.EV5, .001...)",
+    )
+    output_options(sim)
+    sim.add_argument("--json", action="store_true", help="print one JSON object")
+    sim.add_argument(
+        "--controller",
+        choices=CONTROLLERS,
+        help="close the loop on one input, or on both under a strategy (thesis chapters 3 and 4)",
+    )
+    sim.add_argument(
+        "--reference",
+        choices=("oracle", "causal"),
+        default="oracle",
+        help="the reference from the whole crash (the thesis's), or from the crash sensor's first 20 ms",
+    )
+    sim.add_argument(
+        "--dead-zone-g", type=dead_zone_g, default=2.0, help="dead zone of error and output switching [g] (default 2)"
+    )
+    sim.add_argument(
+        "--feedback",
+        choices=("head", "estimated"),
+        default="head",
+        help="feed back the head sensor (thesis), or the head's deceleration estimated from the car's signals",
+    )
+    sim.add_argument(
+        "--monitor", action="store_true", help="watch the sensors and actuators and fall back on a fault (--controller)"
+    )
+    sim.add_argument("--reference-scale", type=float, default=1.0, help="factor on the reference (thesis: 1.05)")
+    sim.add_argument("--bandwidth", type=bandwidth_hz, default=200.0, help="target mean bandwidth [Hz]")
+    sim.add_argument("--no-tune", action="store_true", help="thesis f_i, k for --bandwidth, no tuner")
+    sim.add_argument(
+        "--anti-windup",
+        choices=("reset", "back-calculation"),
+        default="reset",
+        help="integrator reset (thesis) or back-calculation",
+    )
+    sim.set_defaults(func=_cmd_simulate)
+    sc = sub.add_parser("scenarios", help="list the registered scenarios")
+    sc.set_defaults(func=_cmd_scenarios)
+    ex = sub.add_parser("export-scenario", help="write a scenario to a TOML file, every parameter listed")
+    ex.add_argument("file", help="TOML file to write")
+    ex.add_argument("--scenario", help="registry name or .toml file (default: the thesis baseline)")
+    ex.add_argument("--force", action="store_true", help="replace an existing file")
+    ex.set_defaults(func=_cmd_export_scenario)
+    fmu = sub.add_parser("export-fmu", help="write the embedded model of a scenario as an FMI 2.0 co-simulation FMU")
+    fmu.add_argument("file", help="the .fmu file to write")
+    fmu.add_argument("--scenario", help="registry name or .toml file (default: the thesis baseline)")
+    fmu.add_argument("--force", action="store_true", help="replace an existing file")
+    fmu.set_defaults(func=_cmd_export_fmu)
+    occ = sub.add_parser("occupants", help="list the occupant presets (dummies) with their size and source")
+    occ.set_defaults(func=_cmd_occupants)
