@@ -163,7 +163,7 @@ def main() -> int:
         for i, extra in enumerate(([], [], ["--no-figures"])):
             t0 = time.perf_counter()
             subprocess.run(
-                [sys.executable, "-m", "active_airbag.cli", "reproduce", "--out", os.path.join(tmp, f"r{i}"), *extra],
+                [sys.executable, "-m", "active_airbag", "reproduce", "--out", os.path.join(tmp, f"r{i}"), *extra],
                 check=True,
                 env=env,
                 stdout=subprocess.DEVNULL,

@@ -142,13 +142,17 @@ def _prune_once() -> None:
     prune_stale_caches(current)
 
 
-def compiled(*, nogil: bool = False) -> Callable[[F], F]:
+def compiled(*, nogil: bool = False, inline: bool = False) -> Callable[[F], F]:
     """``numba.njit(cache=True)`` with the cache in :func:`cache_dir`.
 
     Parameters
     ----------
     nogil : bool
         Release the GIL while the function runs (for thread pools).
+    inline : bool
+        Inline the function into its compiled callers (numba's ``inline="always"``), where passing its
+        arguments costs more than its work: the loop's period passes tuples of some thirty arrays, each
+        reference-counted on every call.
 
     Notes
     -----
@@ -164,7 +168,7 @@ def compiled(*, nogil: bool = False) -> Callable[[F], F]:
             _prune_once()
             config.CACHE_DIR = str(cache_dir())
         try:
-            return cast(F, njit(cache=True, nogil=nogil)(fn))
+            return cast(F, njit(cache=True, nogil=nogil, inline="always" if inline else "never")(fn))
         finally:
             if not user_set:
                 config.CACHE_DIR = ""

@@ -134,7 +134,7 @@ _CHEST_DISTANCE, _CHEST_V = int(Output.CHEST_WHEEL_DISTANCE), int(Output.CHEST_V
 _PAYOUT = int(Output.BELT_PAYOUT)
 
 
-@compiled()
+@compiled(inline=True)
 def _monitor(
     k: int, reading: float, estimate: float, config: np.ndarray, blocks: tuple, states: tuple, ints: np.ndarray
 ) -> None:
@@ -154,7 +154,7 @@ def _monitor(
         ints[_ON_EST] = 1 if (ints[_ON_EST] != 0 or code < FIRST_ACTUATOR_CHECK) else 0
 
 
-@compiled()
+@compiled(inline=True)
 def _command(
     k: int,
     y: np.ndarray,
@@ -219,7 +219,7 @@ def _command(
     return u_phi, u_vent, e, u_out, now
 
 
-@compiled()
+@compiled(inline=True)
 def _estimate(
     k: int,
     tk: float,
@@ -255,7 +255,7 @@ def _estimate(
     return estimate
 
 
-@compiled()
+@compiled(inline=True)
 def _stroke(sc: np.ndarray, a_rel: float, dt: float) -> None:
     """The head's stroke over one period from its acceleration relative to the car (step 6)."""
     if math.isfinite(a_rel):
@@ -263,7 +263,7 @@ def _stroke(sc: np.ndarray, a_rel: float, dt: float) -> None:
         sc[_KIN_V] += a_rel * dt
 
 
-@compiled()
+@compiled(inline=True)
 def loop_period(
     k: int,
     tk: float,
@@ -348,7 +348,7 @@ def loop_period(
     return u_phi, u_vent
 
 
-@compiled()
+@compiled(inline=True)
 def loop_predict(
     tk: float, u_vent: float, config: np.ndarray, blocks: tuple, states: tuple, cov: np.ndarray, ints: np.ndarray
 ) -> None:
