@@ -57,6 +57,23 @@ def _chest_x0(s: Scenario) -> float:
     return o.bag_chest_height_m * math.sin(t0) + o.chest_depth_m * math.cos(t0)
 
 
+def _pack_bag(p: FloatArray, s: Scenario) -> None:
+    """The gas's and the bag's slots of the parameter vector ``p`` (in place)."""
+    a, gas = s.airbag, s.gas
+    p[Param.GAS_R], p[Param.GAMMA] = gas.gas_constant_j_per_kgk, gas.heat_capacity_ratio
+    p[Param.T_INFLATOR] = gas.inflator_gas_temperature_k
+    p[Param.P_AMBIENT], p[Param.T_AMBIENT] = gas.ambient_pressure_pa, gas.ambient_temperature_k
+    p[Param.BAG_RADIUS], p[Param.BAG_HALF_DEPTH] = a.radius_m, a.spheroid_half_depth_m
+    p[Param.BAG_DEPTH], p[Param.FOLDED_DEPTH] = a.depth_m, a.folded_depth_m
+    p[Param.PANEL_MASS] = a.front_mass_kg
+    p[Param.K_FABRIC], p[Param.C_FABRIC] = a.fabric_stiffness_n_per_m, a.fabric_damping_ns_per_m
+    p[Param.HEAD_AREA], p[Param.HEAD_SAT] = a.head_contact_area_m2, a.head_contact_depth_m
+    p[Param.CHEST_AREA], p[Param.CHEST_SAT] = a.chest_contact_area_m2, a.chest_contact_depth_m
+    p[Param.T_COMPRESSED], p[Param.CRIMP] = a.compressed_thickness_m, a.fabric_crimp_m
+    p[Param.C_UNFOLD], p[Param.C_SLAP] = a.unfolding_damping_ns_per_m, a.slap_damping_ns_per_m
+    p[Param.VENT_CD], p[Param.LEAK_AREA] = a.vent_discharge_coefficient, a.leak_area_m2
+
+
 def pack_parameters(s: Scenario) -> FloatArray:
     """Flat parameter vector of the compiled model, with the derived values.
 
@@ -67,7 +84,7 @@ def pack_parameters(s: Scenario) -> FloatArray:
     position from the face's initial position and l0, and at the chest zone
     from the chest's.
     """
-    o, b, a, gas, w = s.occupant, s.belt, s.airbag, s.gas, s.wheel
+    o, b, gas, w = s.occupant, s.belt, s.gas, s.wheel
     shift = s.seat.track_offset_m  # the car-fixed parts come this much closer
     g = GRAVITY_MPS2
     p = np.zeros(len(Param))
@@ -112,19 +129,8 @@ def pack_parameters(s: Scenario) -> FloatArray:
     p[Param.K_LAP], p[Param.C_LAP] = b.lap_stiffness_n_per_m, b.lap_damping_ns_per_m
     p[Param.LAP_FREE_LENGTH] = lap0 + b.lap_slack_m
     p[Param.PELVIS_FRONT] = b.pelvis_front_m
-    p[Param.GAS_R], p[Param.GAMMA] = gas.gas_constant_j_per_kgk, gas.heat_capacity_ratio
-    p[Param.T_INFLATOR] = gas.inflator_gas_temperature_k
-    p[Param.P_AMBIENT], p[Param.T_AMBIENT] = gas.ambient_pressure_pa, gas.ambient_temperature_k
-    p[Param.BAG_RADIUS], p[Param.BAG_HALF_DEPTH] = a.radius_m, a.spheroid_half_depth_m
-    p[Param.BAG_DEPTH], p[Param.FOLDED_DEPTH] = a.depth_m, a.folded_depth_m
-    p[Param.PANEL_MASS] = a.front_mass_kg
-    p[Param.K_FABRIC], p[Param.C_FABRIC] = a.fabric_stiffness_n_per_m, a.fabric_damping_ns_per_m
-    p[Param.HEAD_AREA], p[Param.HEAD_SAT] = a.head_contact_area_m2, a.head_contact_depth_m
-    p[Param.CHEST_AREA], p[Param.CHEST_SAT] = a.chest_contact_area_m2, a.chest_contact_depth_m
-    p[Param.T_COMPRESSED], p[Param.CRIMP] = a.compressed_thickness_m, a.fabric_crimp_m
-    p[Param.C_UNFOLD], p[Param.C_SLAP] = a.unfolding_damping_ns_per_m, a.slap_damping_ns_per_m
+    _pack_bag(p, s)
     p[Param.K_RAMP], p[Param.C_RAMP] = o.seat_ramp_stiffness_n_per_m, o.seat_ramp_damping_ns_per_m
-    p[Param.VENT_CD], p[Param.LEAK_AREA] = a.vent_discharge_coefficient, a.leak_area_m2
     p[Param.WHEEL_X] = o.initial_face_x_m + s.initial_head_wheel_distance_m
     p[Param.WHEEL_X_CHEST] = _chest_x0(s) + w.initial_chest_distance_m - shift
     p[Param.BAG_CHEST_HEIGHT], p[Param.CONDYLE] = o.bag_chest_height_m, o.condyle_distance_m
@@ -290,35 +296,9 @@ class CrashModel:
             controller, is not touched by the faults of the active system.)
         """
         sched = self.original_inputs() if inputs is None else inputs
-        t = self.instants(end_time_s)
-        n = t.size - 1
-        sim = self.scenario.simulation
-        states = np.empty((n + 1, len(State)))
-        outputs = np.empty((n + 1, len(Output)))
-        noise = self.noise(n + 1, seed)
-        x0 = initial_state(self.scenario)
-        if controller is None:
-            phi, vent = sched.sample(t[:-1])
-            step, bad = dynamics.run_open_loop(
-                x0,
-                sim.control_dt_s,
-                sim.substeps,
-                phi,
-                vent,
-                self.params,
-                self._pulse_t,
-                self._pulse_a,
-                dynamics.STATE_LIMITS,
-                states,
-                outputs,
-            )
-            if step >= 0:
-                raise diverged(float(t[step]), bad, float(states[step, bad]))
-            phi = np.append(phi, phi[-1])
-            vent = np.append(vent, vent[-1])
-        elif isinstance(controller, SelfRunningLoop):  # the toolkit's loops: compiled with this model
+        if isinstance(controller, SelfRunningLoop):  # the toolkit's loops: compiled with this model
             return controller.run_on(self, sched, end_time_s=end_time_s, seed=seed)
-        else:
+        if controller is not None:
             if self.scenario.fault.kind != "none":
                 raise ParameterError(
                     f"fault.kind = {self.scenario.fault.kind!r}: faults act in the toolkit's loops "
@@ -327,18 +307,44 @@ class CrashModel:
             return simulate_stepwise(
                 self, sched, controller=controller, options=RunOptions(end_time_s=end_time_s, seed=seed)
             )
-        sensor = outputs[:, int(Output.HEAD_ACCEL)] + noise
+        return self._open_loop(sched, self.instants(end_time_s), seed, warn_inputs=inputs)
+
+    def _open_loop(
+        self, sched: InputSchedule, t: FloatArray, seed: int | None, *, warn_inputs: InputSchedule | None
+    ) -> SimulationResult:
+        """The crash with the inputs ``sched`` held over each period, compiled (:func:`~.dynamics.run_open_loop`)."""
+        n = t.size - 1
+        sim = self.scenario.simulation
+        states = np.empty((n + 1, len(State)))
+        outputs = np.empty((n + 1, len(Output)))
+        noise = self.noise(n + 1, seed)
+        phi, vent = sched.sample(t[:-1])
+        step, bad = dynamics.run_open_loop(
+            initial_state(self.scenario),
+            sim.control_dt_s,
+            sim.substeps,
+            phi,
+            vent,
+            self.params,
+            self._pulse_t,
+            self._pulse_a,
+            dynamics.STATE_LIMITS,
+            states,
+            outputs,
+        )
+        if step >= 0:
+            raise diverged(float(t[step]), bad, float(states[step, bad]))
         return SimulationResult(
             time_s=t,
             states=states,
             outputs=outputs,
-            sensor_head_accel_mps2=sensor,
-            inflator_kg_per_s=phi,
-            vent_area_m2=vent,
+            sensor_head_accel_mps2=outputs[:, int(Output.HEAD_ACCEL)] + noise,
+            inflator_kg_per_s=np.append(phi, phi[-1]),
+            vent_area_m2=np.append(vent, vent[-1]),
             vehicle=self.vehicle_motion(t),
             info=self.info,
             scenario=self.scenario,
-            warnings=self.run_warnings(float(t[-1]), inputs),
+            warnings=self.run_warnings(float(t[-1]), warn_inputs),
         )
 
     @property

@@ -283,10 +283,8 @@ def loop_period(
 
     Parameters
     ----------
-    k : int
-        The control instant's index.
-    tk : float
-        Its time [s].
+    k, tk : int, float
+        The control instant's index and time [s].
     y : ndarray, shape (len(Output),)
         The plant's outputs at t_k, with the inputs of the period before held.
     head_sensor : float
