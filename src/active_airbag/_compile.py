@@ -47,7 +47,7 @@ from typing import Any, TypeVar, cast
 from numba import njit
 from numba.core import config as _numba_config
 
-from . import __version__
+from ._version import __version__
 
 __all__ = ["KEEP_CACHES", "STALE_AFTER_S", "cache_dir", "compiled", "prune_stale_caches", "source_digest"]
 

@@ -15,7 +15,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from .. import __version__
+from .._version import __version__
 from ..errors import AirbagError
 from ..parallel import single_threaded_blas
 from . import crash, crashtests, design, studies

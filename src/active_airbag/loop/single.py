@@ -36,6 +36,7 @@ from ..reference import ReferenceProfile
 from ..signals import InputSchedule
 from ..sysid.experiments import Channel, InflatorChannel
 from .program import LoopProgram, ProgramLog, check_feedback
+from .run import run_loop
 
 __all__ = [
     "ClosedLoopResult",
@@ -134,7 +135,7 @@ class Supervision(ABC):
         seed: int | None = None,
         stepped: bool = False,
     ) -> SimulationResult:
-        """Run this loop on ``plant`` (:func:`~active_airbag.loop.run_loop`) and keep its logs.
+        """Run this loop on ``plant`` (:func:`~.run.run_loop`) and keep its logs.
 
         Parameters
         ----------
@@ -154,8 +155,6 @@ class Supervision(ABC):
         SimulationResult
             The run.
         """
-        from . import run_loop
-
         sched = plant.original_inputs() if inputs is None else inputs
         self.reset(dt_s=plant.info.control_dt_s, original=sched)
         result, log = run_loop(plant, self.program(), sched, end_time_s=end_time_s, seed=seed, stepped=stepped)

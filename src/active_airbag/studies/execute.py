@@ -24,7 +24,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
-from .. import __version__
+from .._version import __version__
 from ..errors import ParameterError
 from .rows import run_batch, run_key_of_point, schema
 from .spec import RunPoint, StudySpec, study_points, with_controllers
