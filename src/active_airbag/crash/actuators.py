@@ -6,9 +6,9 @@ or a tethered flap) follows its command with a bandwidth, a rate limit, a
 delay and a stroke; a real controllable inflator has a response lag, a
 largest mass flow and a finite propellant (a gas budget for the controlled
 phase). :class:`ActuatorParams` holds them; :func:`actuator_step` applies them
-to one control period's commands, the same compiled code for the Python loops
-and the compiled loop (:mod:`active_airbag.controllers.compiled`), so both run
-the same actuators. The conventional airbag's original schedule is not passed
+to one control period's commands, in the loop's period
+(:mod:`active_airbag.loop.period`), whether the loop runs compiled or
+stepped. The conventional airbag's original schedule is not passed
 through them (it is the pyrotechnic baseline); they act while a controller
 commands the inputs, starting from the original inputs at the first
 controlled period.

@@ -8,8 +8,8 @@ tension sensor, the seat track position and an occupant class (a weight
 sensor). :class:`SensorParams` gives their noise, and the process noise of
 the estimator that turns them into an estimate of the head's deceleration
 (:mod:`active_airbag.estimation`); :class:`FaultParams` injects one fault
-into a controlled run (scenario ``[fault]``), applied by the compiled loop
-(:mod:`active_airbag.controllers.compiled`).
+into a controlled run (scenario ``[fault]``), applied by the loop's period
+(:mod:`active_airbag.loop.period`), compiled or stepped.
 
 Fault kinds (``magnitude`` in SI; the campaign's edge units in brackets):
 
