@@ -22,6 +22,23 @@ from ..textfiles import read_text
 __all__ = ["read_time_table"]
 
 
+def _chosen_columns(header: list[str], columns: Sequence[Sequence[str]], where: str) -> list[str]:
+    """The one name of each required column the header holds (:func:`read_time_table`'s ``columns``)."""
+    chosen: list[str] = []
+    missing: list[str] = []
+    for alternatives in columns:
+        present = [c for c in alternatives if c in header]
+        if len(present) > 1:
+            raise InputFileError(f"{where}: holds both {' and '.join(present)}; keep one (which to use is not guessed)")
+        if not present:
+            missing.append(alternatives[0] + (f" (or {', '.join(alternatives[1:])})" if len(alternatives) > 1 else ""))
+        else:
+            chosen.append(present[0])
+    if missing:
+        raise InputFileError(f"{where}: missing column(s) {', '.join(missing)}; found {', '.join(header) or 'none'}")
+    return chosen
+
+
 def read_time_table(
     path: str | Path,
     *,
@@ -69,19 +86,7 @@ def read_time_table(
     except csv.Error as exc:
         raise InputFileError(f"{where}: not a CSV table ({exc})") from None
     header = [h.strip() for h in rows[0]] if rows else []
-    chosen: list[str] = []
-    missing: list[str] = []
-    for alternatives in columns:
-        present = [c for c in alternatives if c in header]
-        if len(present) > 1:
-            raise InputFileError(f"{where}: holds both {' and '.join(present)}; keep one (which to use is not guessed)")
-        found = present[0] if present else None
-        if found is None:
-            missing.append(alternatives[0] + (f" (or {', '.join(alternatives[1:])})" if len(alternatives) > 1 else ""))
-        else:
-            chosen.append(found)
-    if missing:
-        raise InputFileError(f"{where}: missing column(s) {', '.join(missing)}; found {', '.join(header) or 'none'}")
+    chosen = _chosen_columns(header, columns, where)
     chosen += [c for c in optional if c in header]
     index = {name: header.index(name) for name in chosen}
     data: dict[str, list[float]] = {name: [] for name in chosen}

@@ -322,6 +322,23 @@ def _best_plateau(
     return cands[i], "space", hardest
 
 
+def _no_reference(hardest: _Candidate | None, d: ReferenceDesign, space: float, t1: float, tc: float) -> ReferenceError:
+    """Why no plateau stops the head within ``space`` [m]: too hard a plateau, or too little space or time."""
+    if hardest is not None and hardest.a_c > d.max_plateau_mps2:
+        return ReferenceError(
+            f"no reference stops the head within l0 - margin = {space:.3f} m: stopping it by any end up to "
+            f"t_e = {d.end_s * 1e3:g} ms needs a plateau above max_plateau_mps2 = {d.max_plateau_mps2:g} m/s^2"
+        )
+    needs = f"needs {float(np.max(hardest.x)):.3f} m" if hardest is not None else "stops nowhere"
+    plateau = f"plateau {hardest.a_c:.0f} m/s^2" if hardest is not None else "no plateau"
+    moving = f"{hardest.te * 1e3:.1f} ms" if hardest is not None else "-"
+    return ReferenceError(
+        f"no reference stops the head within l0 - margin = {space:.3f} m: the hardest stop tried ({plateau} "
+        f"from t_1 = {t1 * 1e3:g} ms, head moving with the car at {moving}) {needs}; too little space or time "
+        f"for this crash after t_c = {tc * 1e3:g} ms"
+    )
+
+
 def design_reference(
     original: SimulationResult, design: ReferenceDesign | None = None, *, contact_s: float | None = None
 ) -> ReferenceProfile:
@@ -372,18 +389,7 @@ def design_reference(
             best = found
             break
     if best is None:
-        assert hardest is not None
-        if hardest.a_c > d.max_plateau_mps2:
-            raise ReferenceError(
-                f"no reference stops the head within l0 - margin = {space:.3f} m: stopping it by any end up to "
-                f"t_e = {d.end_s * 1e3:g} ms needs a plateau above max_plateau_mps2 = {d.max_plateau_mps2:g} m/s^2"
-            )
-        raise ReferenceError(
-            f"no reference stops the head within l0 - margin = {space:.3f} m: the hardest stop tried (plateau "
-            f"{hardest.a_c:.0f} m/s^2 from t_1 = {t1 * 1e3:g} ms, head moving with the car at "
-            f"{hardest.te * 1e3:.1f} ms) needs {float(np.max(hardest.x)):.3f} m; too little space or time for "
-            f"this crash after t_c = {tc * 1e3:g} ms"
-        )
+        raise _no_reference(hardest, d, space, t1, tc)
     a_c, t2, te = best.a_c, best.t2, best.te
     # the reference on the crash run's grid: original before t_c, r(t) after
     grid_r = _profile(t_all, a_vehicle, a0, a_c, tc, t1, t2, te)

@@ -205,42 +205,9 @@ def _controller_rows(rep: Reproduction) -> list[list[str]]:
     return rows
 
 
-def render_report(rep: Reproduction, figs: Mapping[str, Path]) -> str:
-    """The report page of a reproduction and its figures (PNG files, by name)."""
-    ref = rep.run.reference
-    parts = [
-        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
-        "<title>active-airbag: the thesis reproduced</title>",
-        f"<style>{_STYLE}</style></head><body>",
-        "<h1>Active airbag systems: the thesis reproduced on the embedded crash model</h1>",
-        f"<p>Scenario <code>{html.escape(rep.scenario)}</code>. Every figure below was computed by "
-        "<code>airbag reproduce</code>; the thesis's values are from <em>Active Airbag Systems: Modelling and "
-        "feedback control design</em> (TU Eindhoven, 2004).</p>",
-        ""
-        if figs
-        else "<p><strong>Figures were not drawn</strong> (<code>airbag reproduce --no-figures</code>): "
-        "the tables and <code>summary.json</code> hold every result.</p>",
-        *(f"<p class='warning'><strong>Warning:</strong> {html.escape(w)}</p>" for w in rep.warnings),
-        "<h2>Headline figures</h2>",
-        _table(["figure", "thesis", "this toolkit"], _headline_rows(rep)),
-        "<h2>1. The original crash</h2>",
-        "<p>Inflator fired at 6 ms, vent uncovered at 24.5 ms; the head-bag contact, the peak deceleration and the "
-        "closest approach to the wheel (thesis figures 1.3 and 1.4; the thesis's separate unfolding slap at 24 ms "
-        "has no counterpart on the embedded two-zone bag, docs/calibration.md).</p>",
-        _img(figs, "baseline", "Original inputs, head acceleration, head excursion and bag pressure (thesis fig. 1.3)"),
-        _img(
-            figs,
-            "kinematics",
-            "Side views at the maximum deceleration and the closest approach, original and "
-            "output-switching control (thesis figs. 1.4, 4.9)",
-        ),
-        "<h2>2. Identification</h2>",
-        "<p>Steps of 0.06-0.12 (and their negatives) at 40-80 ms on one input at a time, normalised responses, "
-        "Ho-Kalman realization from the step data (thesis figures 2.4-2.10).</p>",
-        _table(["input", "tau [ms]", "order", "wn [Hz]", "zeta", "gain", "fit [%]"], _model_rows(rep)),
-        "<p>Superposition of an inflator and a vent step: largest difference "
-        f"{_num(rep.run.superposition.error_percent)} % of the peak.</p>",
-    ]
+def _identification_figures(figs: Mapping[str, Path]) -> list[str]:
+    """The identification figures of both inputs (thesis figures 2.4-2.10)."""
+    parts: list[str] = []
     for channel in ("inflator", "vent"):
         for name, cap in (
             ("inputs", "step-perturbed inputs"),
@@ -251,6 +218,13 @@ def render_report(rep: Reproduction, figs: Mapping[str, Path]) -> str:
             ("bode", "Bode diagrams of the models"),
         ):
             parts.append(_img(figs, f"{channel}_{name}", f"{channel}: {cap}"))
+    return parts
+
+
+def _control_sections(rep: Reproduction, figs: Mapping[str, Path]) -> list[str]:
+    """Sections 3-5: the reference and controllers, the single-input loops, both inputs, the actuators."""
+    ref = rep.run.reference
+    parts: list[str] = []
     parts += [
         "<h2>3. Reference and controllers</h2>",
         f"<p>Reference plateau {_num(ref.plateau_mps2)} m/s&sup2; until {_num(ref.plateau_end_s * 1e3)} ms; "
@@ -290,7 +264,46 @@ def render_report(rep: Reproduction, figs: Mapping[str, Path]) -> str:
         _img(figs, "strategy_output_switching", "Controller-output switching (thesis fig. 4.8)"),
         _img(figs, "dead_zone", "Dead-zone sweep: HIC, tracking and actuator overlap against d"),
         *_actuator_section(rep.actuators, figs),
-        *_estimated_section(rep.estimated),
-        "</body></html>",
     ]
+    return parts
+
+
+def render_report(rep: Reproduction, figs: Mapping[str, Path]) -> str:
+    """The report page of a reproduction and its figures (PNG files, by name)."""
+    parts = [
+        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
+        "<title>active-airbag: the thesis reproduced</title>",
+        f"<style>{_STYLE}</style></head><body>",
+        "<h1>Active airbag systems: the thesis reproduced on the embedded crash model</h1>",
+        f"<p>Scenario <code>{html.escape(rep.scenario)}</code>. Every figure below was computed by "
+        "<code>airbag reproduce</code>; the thesis's values are from <em>Active Airbag Systems: Modelling and "
+        "feedback control design</em> (TU Eindhoven, 2004).</p>",
+        ""
+        if figs
+        else "<p><strong>Figures were not drawn</strong> (<code>airbag reproduce --no-figures</code>): "
+        "the tables and <code>summary.json</code> hold every result.</p>",
+        *(f"<p class='warning'><strong>Warning:</strong> {html.escape(w)}</p>" for w in rep.warnings),
+        "<h2>Headline figures</h2>",
+        _table(["figure", "thesis", "this toolkit"], _headline_rows(rep)),
+        "<h2>1. The original crash</h2>",
+        "<p>Inflator fired at 6 ms, vent uncovered at 24.5 ms; the head-bag contact, the peak deceleration and the "
+        "closest approach to the wheel (thesis figures 1.3 and 1.4; the thesis's separate unfolding slap at 24 ms "
+        "has no counterpart on the embedded two-zone bag, docs/calibration.md).</p>",
+        _img(figs, "baseline", "Original inputs, head acceleration, head excursion and bag pressure (thesis fig. 1.3)"),
+        _img(
+            figs,
+            "kinematics",
+            "Side views at the maximum deceleration and the closest approach, original and "
+            "output-switching control (thesis figs. 1.4, 4.9)",
+        ),
+        "<h2>2. Identification</h2>",
+        "<p>Steps of 0.06-0.12 (and their negatives) at 40-80 ms on one input at a time, normalised responses, "
+        "Ho-Kalman realization from the step data (thesis figures 2.4-2.10).</p>",
+        _table(["input", "tau [ms]", "order", "wn [Hz]", "zeta", "gain", "fit [%]"], _model_rows(rep)),
+        "<p>Superposition of an inflator and a vent step: largest difference "
+        f"{_num(rep.run.superposition.error_percent)} % of the peak.</p>",
+    ]
+    parts += _identification_figures(figs)
+    parts += _control_sections(rep, figs)
+    parts += [*_estimated_section(rep.estimated), "</body></html>"]
     return "\n".join(p for p in parts if p)
