@@ -237,6 +237,43 @@ def load_mapping(path: str | Path) -> FmuMapping:
     )
 
 
+def _check_mapped(m: FmuMapping, variables: dict[str, Any], where: str) -> dict[str, str]:
+    """The plant's names mapped to the FMU's variables, once every one the plant needs is mapped and exists."""
+    lacking = [name for name in INPUTS if name not in m.inputs] + [
+        name for name in REQUIRED_OUTPUTS if name not in m.outputs
+    ]
+    wanted = {**m.inputs, **m.outputs}
+    missing = sorted(
+        {fmu_name for name, fmu_name in wanted.items() if fmu_name not in variables and name not in _EXTRA_OUTPUTS}
+    )
+    if lacking or missing:
+        text = "; ".join(
+            part
+            for part in (
+                f"nothing mapped to {', '.join(lacking)}" if lacking else "",
+                f"lacks the variable(s) {', '.join(missing)}" if missing else "",
+            )
+            if part
+        )
+        raise InputFileError(f"{where} is not an active-airbag plant as mapped: {text}")
+    return wanted
+
+
+def _plant_values(m: FmuMapping, variables: dict[str, Any], where: str) -> dict[str, float]:
+    """What the plant needs to know of the FMU (:data:`PLANT_VALUES`): from the mapping, else the FMU's start values."""
+    values: dict[str, float] = {}
+    for name in PLANT_VALUES:
+        if name in m.plant:
+            values[name] = m.plant[name]
+        elif name in variables and variables[name].start is not None:
+            values[name] = float(variables[name].start)
+        elif name not in _OPTIONAL:
+            raise InputFileError(f"{where}: no value for {name}; give it in the mapping's [plant] table")
+    for name, default in _OPTIONAL.items():
+        values.setdefault(name, default)
+    return values
+
+
 class FmuPlant:
     """A co-simulation FMU as a plant (see the module docstring).
 
@@ -279,23 +316,7 @@ class FmuPlant:
             raise InputFileError(f"{where} is model exchange only; a plant needs FMI co-simulation")
         variables = {v.name: v for v in self.description.modelVariables}
         m = self.mapping
-        lacking = [name for name in INPUTS if name not in m.inputs] + [
-            name for name in REQUIRED_OUTPUTS if name not in m.outputs
-        ]
-        wanted = {**m.inputs, **m.outputs}
-        missing = sorted(
-            {fmu_name for name, fmu_name in wanted.items() if fmu_name not in variables and name not in _EXTRA_OUTPUTS}
-        )
-        if lacking or missing:
-            text = "; ".join(
-                part
-                for part in (
-                    f"nothing mapped to {', '.join(lacking)}" if lacking else "",
-                    f"lacks the variable(s) {', '.join(missing)}" if missing else "",
-                )
-                if part
-            )
-            raise InputFileError(f"{where} is not an active-airbag plant as mapped: {text}")
+        wanted = _check_mapped(m, variables, where)
         self.refs = {name: variables[v].valueReference for name, v in wanted.items() if v in variables}
         self.fmi_version = version
         wrong = sorted(
@@ -308,16 +329,7 @@ class FmuPlant:
         seed = variables.get("seed")
         self.seed = None if seed is None else (int(seed.valueReference), str(seed.type))
         self.read_names = [n for n in (*OUTPUT_NAMES, *_EXTRA_OUTPUTS) if n in self.refs]
-        self.parameters: dict[str, float] = {}
-        for name in PLANT_VALUES:
-            if name in m.plant:
-                self.parameters[name] = m.plant[name]
-            elif name in variables and variables[name].start is not None:
-                self.parameters[name] = float(variables[name].start)
-            elif name not in _OPTIONAL:
-                raise InputFileError(f"{where}: no value for {name}; give it in the mapping's [plant] table")
-        for name, default in _OPTIONAL.items():
-            self.parameters.setdefault(name, default)
+        self.parameters = _plant_values(m, variables, where)
         step = getattr(self.description.defaultExperiment, "stepSize", None)
         dt = self.parameters["control_dt_s"]
         if step is not None and float(step) > 0 and abs(round(dt / float(step)) * float(step) - dt) > 1e-9 * dt:

@@ -284,25 +284,21 @@ def reproduce(
         return _reproduce(out.staging, the_plant, figures=figures, side_views=side_views, progress=progress)
 
 
-def _reproduce(out: Path, plant: Plant, *, figures: bool, side_views: bool, progress: Progress | None) -> Reproduction:
-    total = len(THESIS_STAGES) + 2  # the thesis's stages, then the figures and the report
-    run = run_thesis(plant, progress=progress, total_stages=total)
-    baseline, original, ref = run.baseline, run.original, run.reference
+def _figure_jobs(
+    run: ThesisRun, plant: Plant, *, side_views: bool
+) -> tuple[list[FigureJob], ActuatorRequirements | None, EstimatedFeedback | None]:
+    """The report's figures of a thesis run, and on the embedded model its actuator and estimate studies."""
+    baseline, ref = run.baseline, run.reference
     infl, vent = run.inflator, run.vent
-    lti_loops = list(run.lti_loops)
-    r_infl, r_vent1, r_vent = run.inflator_only, run.vent_only_reference_1, run.vent_only
-    cl_ident, pq, sweeps = list(run.closed_loop_identification), list(run.pq), run.sweeps
-    r_par, r_err, r_out = run.parallel, run.error_switching, run.output_switching
-    step = [len(THESIS_STAGES)]
-
-    def tick(label: str) -> None:
-        step[0] += 1
-        if progress is not None:
-            progress(label, step[0], total)
-
-    ref105 = ref.scaled(THESIS_VENT_REFERENCE_SCALE)
+    lti_loops, cl_ident, pq, sweeps = (
+        list(run.lti_loops),
+        list(run.closed_loop_identification),
+        list(run.pq),
+        run.sweeps,
+    )
+    r_out = run.output_switching
     curve = (ref.time_s, ref.accel_mps2)
-    curve105 = (ref.time_s, ref105.accel_mps2)
+    curve105 = (ref.time_s, ref.scaled(THESIS_VENT_REFERENCE_SCALE).accel_mps2)
 
     def crash_job(
         name: str, sim: SimulationResult, title: str, reference: tuple[np.ndarray, np.ndarray] | None
@@ -329,14 +325,18 @@ def _reproduce(out: Path, plant: Plant, *, figures: bool, side_views: bool, prog
         controller_figure_job(vent),
         closed_loop_figure_job(cl_ident),
         FigureJob("lti_loops", lambda p: _fig_lti_loops(lti_loops, p)),
-        crash_job("loop_inflator", r_infl.simulation, "inflator only", curve),
-        crash_job("loop_vent", r_vent1.simulation, "vent only", curve),
-        crash_job("loop_vent_105", r_vent.simulation, "vent only, reference x1.05", curve105),
+        crash_job("loop_inflator", run.inflator_only.simulation, "inflator only", curve),
+        crash_job("loop_vent", run.vent_only_reference_1.simulation, "vent only", curve),
+        crash_job("loop_vent_105", run.vent_only.simulation, "vent only, reference x1.05", curve105),
         FigureJob("pq", lambda p: _fig_pq(pq, infl, vent, p)),
         FigureJob("dead_zone", lambda p: _fig_dead_zone(sweeps, p)),
         *(
             crash_job(f"strategy_{key}", res.loop.simulation, key.replace("_", " "), curve)
-            for key, res in (("parallel", r_par), ("error_switching", r_err), ("output_switching", r_out))
+            for key, res in (
+                ("parallel", run.parallel),
+                ("error_switching", run.error_switching),
+                ("output_switching", r_out),
+            )
         ),
     ]
     actuators = None
@@ -350,27 +350,41 @@ def _reproduce(out: Path, plant: Plant, *, figures: bool, side_views: bool, prog
         jobs.append(FigureJob("kinematics", lambda p: draw_kinematics(kinematic_panels, p)))
     if [f"{job.name}.png" for job in jobs] != planned_files(side_views=side_views)[: len(jobs)]:
         raise AssertionError("the report's figure list is out of date")  # pragma: no cover - a programming error
-    figs = render_figures(jobs, out) if figures else {}
-    tick("figures")
+    return jobs, actuators, estimated
 
+
+def _headline(run: ThesisRun) -> dict[str, HeadlineRun]:
+    """The headline runs of the report's table, each with the reference it is judged against."""
+    baseline, ref = run.baseline, run.reference
     refc = np.interp(baseline.time_s, ref.time_s, ref.accel_mps2)
 
     def row(loop: ClosedLoopResult, reference: np.ndarray) -> HeadlineRun:
         return HeadlineRun(loop.simulation, reference, loop.summary.hic36, loop.summary.wheel_contact)
 
-    headline = {
-        "original": HeadlineRun(baseline, None, original.hic36, original.wheel_contact),
+    return {
+        "original": HeadlineRun(baseline, None, run.original.hic36, run.original.wheel_contact),
         "reference": HeadlineRun(baseline, refc, ref.hic36, False),
-        "inflator_only": row(r_infl, refc),
-        "vent_only": row(r_vent, ref105.accel_mps2),
-        "parallel": row(r_par.loop, refc),
-        "error_switching": row(r_err.loop, refc),
-        "output_switching": row(r_out.loop, refc),
+        "inflator_only": row(run.inflator_only, refc),
+        "vent_only": row(run.vent_only, ref.scaled(THESIS_VENT_REFERENCE_SCALE).accel_mps2),
+        "parallel": row(run.parallel.loop, refc),
+        "error_switching": row(run.error_switching.loop, refc),
+        "output_switching": row(run.output_switching.loop, refc),
     }
+
+
+def _reproduce(out: Path, plant: Plant, *, figures: bool, side_views: bool, progress: Progress | None) -> Reproduction:
+    total = len(THESIS_STAGES) + 2  # the thesis's stages, then the figures and the report
+    run = run_thesis(plant, progress=progress, total_stages=total)
+    jobs, actuators, estimated = _figure_jobs(run, plant, side_views=side_views)
+    figs = render_figures(jobs, out) if figures else {}
+    if progress is not None:
+        progress("figures", total - 1, total)
+    headline = _headline(run)
     series = {}
     for key, h in headline.items():
         name = f"timeseries_{key}.csv"
-        _csv(out / name, h.simulation, h.reference_mps2, accel=refc if key == "reference" else None)
+        accel = h.reference_mps2 if key == "reference" else None  # the reference run's head follows it exactly
+        _csv(out / name, h.simulation, h.reference_mps2, accel=accel)
         series[key] = name
     result = Reproduction(
         scenario=plant.info.name,
@@ -384,5 +398,6 @@ def _reproduce(out: Path, plant: Plant, *, figures: bool, side_views: bool, prog
     )
     (out / "report.html").write_text(render_report(result, figs), encoding="utf-8")
     (out / "summary.json").write_text(json.dumps(result.to_json(), indent=2), encoding="utf-8")
-    tick("report")
+    if progress is not None:
+        progress("report", total, total)
     return result
