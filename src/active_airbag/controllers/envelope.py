@@ -251,6 +251,28 @@ class EnvelopeDesign:
 Progress = Callable[[str], None]
 
 
+def _identified_sets(
+    base: Scenario, cases: Sequence[EnvelopeCase], names: Sequence[str], progress: Progress | None
+) -> dict[str, tuple[list[str], list[IdentifiedModel], list[str]]]:
+    """Each input's models over the cases: their labels, the models and the occupants they belong to."""
+    from ..crash.model import CrashModel
+    from ..sysid import identify
+    from .design import CHANNELS
+
+    sets: dict[str, tuple[list[str], list[IdentifiedModel], list[str]]] = {name: ([], [], []) for name in names}
+    for case in cases:
+        if progress is not None:
+            progress(case.label)
+        model = CrashModel(case.scenario(base))
+        baseline = model.simulate()
+        for name in names:
+            for m in identify(model, CHANNELS[name], baseline=baseline).models:
+                sets[name][0].append(f"{case.label} {m.tau_s * 1e3:g} ms")
+                sets[name][1].append(m)
+                sets[name][2].append(case.occupant)
+    return sets
+
+
 def design_envelope(
     base: Scenario,
     names: Sequence[str] = ("inflator", "vent"),
@@ -293,22 +315,11 @@ def design_envelope(
         an input disagree in sign (no single controller can fit them).
     """
     from ..crash.model import CrashModel
-    from ..sysid import identify
-    from .design import CHANNELS, design_inputs
+    from .design import design_inputs
 
     todo = tuple(cases) if cases is not None else envelope_cases()
     crit = criteria or DesignCriteria()
-    sets: dict[str, tuple[list[str], list[IdentifiedModel], list[str]]] = {name: ([], [], []) for name in names}
-    for case in todo:
-        if progress is not None:
-            progress(case.label)
-        model = CrashModel(case.scenario(base))
-        baseline = model.simulate()
-        for name in names:
-            for m in identify(model, CHANNELS[name], baseline=baseline).models:
-                sets[name][0].append(f"{case.label} {m.tau_s * 1e3:g} ms")
-                sets[name][1].append(m)
-                sets[name][2].append(case.occupant)
+    sets = _identified_sets(base, todo, names, progress)
     base_model = CrashModel(base)
     if nominal is None:
         own = design_inputs(base_model, list(names), baseline=base_model.simulate())

@@ -314,6 +314,43 @@ def _through_actuator(
     return phi0, np.maximum(vent0 + step, 0.0)
 
 
+def _point_response(
+    tau: float,
+    design: StepDesign,
+    channel: Channel,
+    raw: dict[tuple[float, float], FloatArray],
+    lost: dict[tuple[float, float], float],
+    base: SimulationResult,
+    steps: FloatArray,
+) -> OperatingPointResponse:
+    """The normalised, filtered step responses at ``tau`` [s] and their mean over the steps not clipped."""
+    t, dt, a0 = base.time_s, base.dt_s, base.sensor_head_accel_mps2
+    horizon = design.horizon_for(tau, channel)
+    k0 = round(tau / dt)
+    k1 = round(horizon / dt) + 1
+    rows = []
+    used = []
+    for delta in steps:
+        diff = (raw[(tau, float(delta))] - a0) / delta
+        diff = np.where(t >= tau - 1e-12, diff, 0.0)
+        rows.append(lowpass(diff, dt, design.filter_hz, design.filter_order)[k0:k1])
+        used.append(lost[(tau, float(delta))] < 1e-9)
+    responses = np.asarray(rows)
+    used_mask = np.asarray(used, dtype=bool)
+    if not np.any(used_mask):
+        raise ParameterError(f"every step at tau = {tau * 1e3:g} ms was clipped at zero input; use positive steps")
+    return OperatingPointResponse(
+        tau_s=float(tau),
+        horizon_s=float(horizon),
+        time_s=t[k0:k1],
+        step_sizes=steps,
+        responses=responses,
+        used=used_mask,
+        clipped=tuple(float(d) for d, u in zip(steps, used_mask, strict=True) if not u),
+        mean=responses[used_mask].mean(axis=0),
+    )
+
+
 def run_step_experiments(
     model: Plant,
     channel: Channel,
@@ -329,10 +366,9 @@ def run_step_experiments(
     :mod:`active_airbag.crash.actuators`) each step reaches the bag as the
     actuator delivers it (:func:`~active_airbag.crash.actuators.actuated_step`),
     so that the identified models, and the margins designed on them, hold
-    the actuator's dynamics. Runs are independent and go to a thread pool (the compiled loop releases
-    the GIL) of ``workers`` threads, by default one per available core
-    (:mod:`active_airbag.parallel`). Each run gets its own
-    noise seed (scenario seed + run number + 1).
+    the actuator's dynamics. Runs are independent and go to a thread pool
+    (:mod:`active_airbag.parallel`; the compiled model releases the GIL);
+    each gets its own noise seed (scenario seed + run number + 1).
 
     Parameters
     ----------
@@ -354,8 +390,7 @@ def run_step_experiments(
     Returns
     -------
     StepExperiments
-        Per operating point, the head acceleration's responses to each step
-        size normalised by the step, their mean and the linearity spread.
+        Per operating point, the responses to each step normalised by it, their mean and spread.
     """
     design = design or StepDesign()
     _check_points(model, design, channel)
@@ -388,37 +423,11 @@ def run_step_experiments(
     seed0 = model.info.seed
     runs = _run_all(model, schedules, [seed0 + k + 1 for k in range(len(keys))], workers, progress)
     raw = {key: run.sensor_head_accel_mps2 for key, run in zip(keys, runs, strict=True)}
-    dt = base.dt_s
-    a0 = base.sensor_head_accel_mps2
-    points = []
     steps = np.asarray(design.signed_steps())
-    for tau in design.operating_points_s:
-        horizon = design.horizon_for(tau, channel)
-        k0 = round(tau / dt)
-        k1 = round(horizon / dt) + 1
-        rows = []
-        used = []
-        for delta in steps:
-            diff = (raw[(tau, float(delta))] - a0) / delta
-            diff = np.where(t >= tau - 1e-12, diff, 0.0)
-            rows.append(lowpass(diff, dt, design.filter_hz, design.filter_order)[k0:k1])
-            used.append(lost[(tau, float(delta))] < 1e-9)
-        responses = np.asarray(rows)
-        used_mask = np.asarray(used, dtype=bool)
-        if not np.any(used_mask):
-            raise ParameterError(f"every step at tau = {tau * 1e3:g} ms was clipped at zero input; use positive steps")
-        points.append(
-            OperatingPointResponse(
-                tau_s=float(tau),
-                horizon_s=float(horizon),
-                time_s=t[k0:k1],
-                step_sizes=steps,
-                responses=responses,
-                used=used_mask,
-                clipped=tuple(float(d) for d, u in zip(steps, used_mask, strict=True) if not u),
-                mean=responses[used_mask].mean(axis=0),
-            )
-        )
+    points = [
+        _point_response(float(tau), design, channel, raw, lost, base, np.asarray(steps))
+        for tau in design.operating_points_s
+    ]
     return StepExperiments(
         channel=channel, design=design, baseline=base, points=tuple(points), inputs=inputs, raw_accel=raw
     )
