@@ -520,3 +520,62 @@ def identify_inputs(
     return InputIdentifications(
         baseline=baseline, identifications=found, superposition=superposition_check(plant, baseline=baseline)
     )
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerDesigns:
+    """The reference and a controller per input on a plant, with models along each loop (``airbag design``).
+
+    Attributes
+    ----------
+    baseline : SimulationResult
+        The plant's original crash.
+    reference : ReferenceProfile
+        The reference designed on it.
+    designs : dict of str to InputDesign
+        Each input's identification and controller.
+    closed_loop : tuple of ClosedLoopIdentification
+        The models identified along each input's closed loop (thesis section 3.5), in the order of ``designs``.
+    """
+
+    baseline: SimulationResult
+    reference: ReferenceProfile
+    designs: dict[str, InputDesign]
+    closed_loop: tuple[ClosedLoopIdentification, ...]
+
+    def to_json(self) -> dict[str, object]:
+        """The reference's plateau and HIC36, each design with its margins, the closed-loop models."""
+        out: dict[str, object] = {
+            "reference": {"plateau_mps2": self.reference.plateau_mps2, "hic36": self.reference.hic36}
+        }
+        out.update({name: d.design.to_json() for name, d in self.designs.items()})
+        out["closed_loop_identification"] = {item.channel.name: item.to_json() for item in self.closed_loop}
+        return out
+
+
+def design_controllers(
+    plant: Plant, names: Sequence[str], *, target_bandwidth_hz: float = 200.0, automatic_tuning: bool = True
+) -> ControllerDesigns:
+    """The reference, a controller per input in ``names`` and the models along each loop, on ``plant``.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant.
+    names : sequence of str
+        The inputs, keys of :data:`~.controllers.design.CHANNELS`.
+    target_bandwidth_hz, automatic_tuning
+        As in :func:`~.controllers.design.design_inputs`.
+
+    Returns
+    -------
+    ControllerDesigns
+        The reference, the designs and the closed-loop identifications.
+    """
+    baseline = plant.simulate()
+    reference = design_reference(baseline)
+    designs = design_inputs(
+        plant, names, baseline=baseline, target_bandwidth_hz=target_bandwidth_hz, automatic_tuning=automatic_tuning
+    )
+    along = tuple(identify_closed_loop(plant, d, reference) for d in designs.values())
+    return ControllerDesigns(baseline=baseline, reference=reference, designs=designs, closed_loop=along)

@@ -157,33 +157,28 @@ def _cmd_design_envelope(args: argparse.Namespace) -> int:
 
 
 def _cmd_design(args: argparse.Namespace) -> int:
-    from ..reference import design_reference
-    from ..workflow import identify_closed_loop
+    from ..controllers.plots import (
+        closed_loop_figure_name,
+        controller_figure_name,
+        write_closed_loop_figure,
+        write_controller_figure,
+    )
+    from ..workflow import design_controllers
 
     if args.envelope:
         return _cmd_design_envelope(args)
     model = plant_of(args)
     names = ["inflator", "vent"] if args.input == "both" else [args.input]
-    from ..controllers.plots import closed_loop_figure_name, controller_figure_name
-
     out = output_folder(args, [controller_figure_name(n) for n in names] + [closed_loop_figure_name()])
     with out or contextlib.nullcontext():
-        baseline = model.simulate()
-        warn(baseline.warnings)
-        reference = design_reference(baseline)
-        designs = designs_of(model, names, args, baseline)
-        report: dict[str, object] = {"reference": {"plateau_mps2": reference.plateau_mps2, "hic36": reference.hic36}}
-        along = []
-        for name, d in designs.items():
-            report[name] = d.design.to_json()
-            along.append(identify_closed_loop(model, d, reference))
-        report["closed_loop_identification"] = {item.channel.name: item.to_json() for item in along}
+        found = design_controllers(model, names, target_bandwidth_hz=args.bandwidth, automatic_tuning=not args.no_tune)
         if out is not None:
-            from ..controllers.plots import write_closed_loop_figure, write_controller_figure
-
-            for d in designs.values():
+            for d in found.designs.values():
                 write_controller_figure(d, out.staging)
-            write_closed_loop_figure(along, out.staging)
+            write_closed_loop_figure(list(found.closed_loop), out.staging)
+    warn(found.baseline.warnings)
+    reference, designs, along = found.reference, found.designs, found.closed_loop
+    report = found.to_json()
     if args.json:
         print(json.dumps(report, indent=2))
         return 0

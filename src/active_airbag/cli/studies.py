@@ -7,9 +7,7 @@ import contextlib
 import json
 import sys
 import tempfile
-from pathlib import Path
 
-from ..errors import InputFileError
 from ._common import StudyProgress, onset_ms
 
 
@@ -62,12 +60,6 @@ def _cmd_faults(args: argparse.Namespace) -> int:
 
     with contextlib.ExitStack() as stack:
         folder = args.out or stack.enter_context(tempfile.TemporaryDirectory(prefix="airbag-faults-"))
-        if args.out:
-            target = Path(args.out) / "faults.json"
-            if target.is_symlink() or (target.exists() and not target.is_file()):
-                raise InputFileError(
-                    f"--out {args.out!r}: faults.json is not a plain file; nothing is written through links"
-                )
         campaign = run_campaign(
             folder,
             kinds=args.kind,
@@ -80,10 +72,7 @@ def _cmd_faults(args: argparse.Namespace) -> int:
         )
         report = campaign.to_json()
         if args.out:
-            text = json.dumps(report, indent=2)
-            tmp = Path(args.out) / ".faults.json.tmp"
-            tmp.write_text(text + "\n", encoding="utf-8")
-            tmp.replace(Path(args.out) / "faults.json")
+            campaign.write_json(args.out)
     if args.json:
         print(json.dumps(report["cases"], indent=2))
         return 0

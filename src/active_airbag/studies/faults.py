@@ -19,6 +19,7 @@ bottomed out under the face or the chest) and HIC36 is at most
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -243,6 +244,16 @@ class FaultCase:
         }
 
 
+def _json_target(folder: str | Path) -> Path:
+    """``folder/faults.json``, refused where it is a link or not a plain file."""
+    target = Path(folder) / "faults.json"
+    if target.is_symlink() or (target.exists() and not target.is_file()):
+        raise InputFileError(
+            f"--out {str(folder)!r}: faults.json is not a plain file; nothing is written through links"
+        )
+    return target
+
+
 @dataclass(frozen=True)
 class FaultCampaign:
     """Every case of a campaign, and its counts."""
@@ -254,6 +265,20 @@ class FaultCampaign:
     def kinds(self) -> tuple[str, ...]:
         """The fault kinds covered."""
         return tuple(dict.fromkeys(c.fault for c in self.cases))
+
+    def write_json(self, folder: str | Path) -> Path:
+        """Write :meth:`to_json` to ``folder/faults.json`` through a temporary file and a rename; its path.
+
+        Raises
+        ------
+        InputFileError
+            ``faults.json`` there is a link or not a plain file (nothing is written through links).
+        """
+        target = _json_target(folder)
+        tmp = Path(folder) / ".faults.json.tmp"
+        tmp.write_text(json.dumps(self.to_json(), indent=2) + "\n", encoding="utf-8")
+        tmp.replace(target)
+        return target
 
     def to_json(self) -> dict[str, Any]:
         """``{"summary": ..., "cases": [...]}``."""
@@ -405,6 +430,7 @@ def run_campaign(
         foreign = sorted(p.name for p in root.iterdir() if p.name not in ("baseline", "corners", "faults.json"))
         if foreign:
             raise InputFileError(f"--out {str(folder)!r} holds files that are not a fault campaign's ({foreign[0]})")
+        _json_target(folder)  # refused before any run, not after
     studies = campaign_studies(kinds, onsets_s, corners=corners, magnitudes=magnitudes, corner_axes=corner_axes)
     cases: list[FaultCase] = []
     alarms: list[str] = []
