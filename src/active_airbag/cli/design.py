@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import dataclasses
 import json
 import math
 import sys
@@ -20,7 +19,6 @@ from ._common import (
     StageBar,
     bandwidth_hz,
     dead_zone_g,
-    designs_of,
     output_folder,
     output_options,
     plant_of,
@@ -214,28 +212,17 @@ def _cmd_design(args: argparse.Namespace) -> int:
 
 
 def _cmd_actuators(args: argparse.Namespace) -> int:
-    from ..loop.requirements import actuator_aware_hic36, actuator_requirements
-    from ..reference import design_reference
+    from ..loop.requirements import study_actuators
 
     scenario = resolve_scenario(args.scenario)
-    model = CrashModel(scenario)
-    baseline = model.simulate()
-    reference = design_reference(baseline)
-    designs = designs_of(model, ["inflator", "vent"], args, baseline)
-    study = actuator_requirements(
-        model,
-        designs["inflator"].design.controller,
-        designs["vent"].design.controller,
-        reference,
+    found = study_actuators(
+        CrashModel(scenario),
         dead_zone_mps2=args.dead_zone_g * GRAVITY_MPS2,
+        target_bandwidth_hz=args.bandwidth,
+        automatic_tuning=not args.no_tune,
     )
-    aware, (c_infl, c_vent) = actuator_aware_hic36(model, reference, dead_zone_mps2=args.dead_zone_g * GRAVITY_MPS2)
-    report = {
-        "scenario": scenario.name,
-        **study.to_json(),
-        "actuator_aware_hic36": aware,
-        "actuator_aware_controllers": {"inflator": dataclasses.asdict(c_infl), "vent": dataclasses.asdict(c_vent)},
-    }
+    study, aware, (c_infl, c_vent) = found.requirements, found.aware_hic36, found.aware_controllers
+    report = {"scenario": scenario.name, **found.to_json()}
     if args.json:
         print(json.dumps(report, indent=2))
         return 0

@@ -35,7 +35,14 @@ from ..evaluation import summarize
 from ..reference import ReferenceProfile
 from .dual import DualInputLoop
 
-__all__ = ["ActuatorPoint", "ActuatorRequirements", "actuator_aware_hic36", "actuator_requirements"]
+__all__ = [
+    "ActuatorPoint",
+    "ActuatorRequirements",
+    "ActuatorStudy",
+    "actuator_aware_hic36",
+    "actuator_requirements",
+    "study_actuators",
+]
 
 BANDWIDTHS_HZ = (1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0)
 RATES_M2_PER_S = (0.05, 0.1, 0.2, 0.5, 1.0, 1.7, 5.0)
@@ -209,3 +216,77 @@ def actuator_aware_hic36(
         actuators=actuated.scenario.actuators,
     )
     return summarize(loop.run_on(actuated)).hic36, (pair[0], pair[1])
+
+
+@dataclass(frozen=True, eq=False)
+class ActuatorStudy:
+    """What output switching asks of the actuators on one crash (``airbag actuators``).
+
+    Attributes
+    ----------
+    requirements : ActuatorRequirements
+        HIC36 against the vent's bandwidth and rate, the gas budget and the inflator's stages.
+    aware_hic36 : float
+        Output switching's HIC36 with controllers designed on models identified through the finite actuators.
+    aware_controllers : tuple of LoopShapingController
+        Those controllers, the inflator's and the vent's.
+    """
+
+    requirements: ActuatorRequirements
+    aware_hic36: float
+    aware_controllers: tuple[LoopShapingController, LoopShapingController]
+
+    def to_json(self) -> dict[str, object]:
+        """The requirements' figures, the actuator-aware HIC36 and its controllers."""
+        c_infl, c_vent = self.aware_controllers
+        return {
+            **self.requirements.to_json(),
+            "actuator_aware_hic36": self.aware_hic36,
+            "actuator_aware_controllers": {"inflator": dataclasses.asdict(c_infl), "vent": dataclasses.asdict(c_vent)},
+        }
+
+
+def study_actuators(
+    model: CrashModel,
+    *,
+    dead_zone_mps2: float = 2.0 * GRAVITY_MPS2,
+    target_bandwidth_hz: float = 200.0,
+    automatic_tuning: bool = True,
+) -> ActuatorStudy:
+    """Output switching, designed on ``model``'s own crash, against the actuators (:class:`ActuatorStudy`).
+
+    Parameters
+    ----------
+    model : CrashModel
+        The crash.
+    dead_zone_mps2 : float
+        Output switching's dead zone [m/s^2].
+    target_bandwidth_hz, automatic_tuning
+        As in :func:`~active_airbag.controllers.design.design_inputs`.
+
+    Returns
+    -------
+    ActuatorStudy
+        The requirements and the actuator-aware design's HIC36.
+    """
+    from ..controllers.design import design_inputs
+    from ..reference import design_reference
+
+    baseline = model.simulate()
+    reference = design_reference(baseline)
+    designs = design_inputs(
+        model,
+        ["inflator", "vent"],
+        baseline=baseline,
+        target_bandwidth_hz=target_bandwidth_hz,
+        automatic_tuning=automatic_tuning,
+    )
+    requirements = actuator_requirements(
+        model,
+        designs["inflator"].design.controller,
+        designs["vent"].design.controller,
+        reference,
+        dead_zone_mps2=dead_zone_mps2,
+    )
+    aware, controllers = actuator_aware_hic36(model, reference, dead_zone_mps2=dead_zone_mps2)
+    return ActuatorStudy(requirements=requirements, aware_hic36=aware, aware_controllers=controllers)
