@@ -259,6 +259,50 @@ class CrashModel:
         assert isinstance(found, tuple)
         return found + (schedule_warnings(inputs, end_time_s) if inputs is not None else ())
 
+    def result(
+        self,
+        time_s: FloatArray,
+        states: FloatArray,
+        outputs: FloatArray,
+        sensor_head_accel_mps2: FloatArray,
+        inflator_kg_per_s: FloatArray,
+        vent_area_m2: FloatArray,
+        *,
+        inputs: InputSchedule | None = None,
+    ) -> SimulationResult:
+        """A run of this model as a :class:`~active_airbag.plant.SimulationResult` (every runner's one form).
+
+        Parameters
+        ----------
+        time_s : ndarray, shape (n,)
+            The run's instants [s].
+        states, outputs : ndarray, shape (n, len(State)), (n, len(Output))
+            The state and the outputs at each instant.
+        sensor_head_accel_mps2 : ndarray, shape (n,)
+            The head sensor, with its noise [m/s^2].
+        inflator_kg_per_s, vent_area_m2 : ndarray, shape (n,)
+            The inputs held from each instant.
+        inputs : InputSchedule, optional
+            An input table of the user's, whose warnings the run carries (:meth:`run_warnings`).
+
+        Returns
+        -------
+        SimulationResult
+            The run, with the vehicle's motion, the plant's info, the scenario and the warnings.
+        """
+        return SimulationResult(
+            time_s=time_s,
+            states=states,
+            outputs=outputs,
+            sensor_head_accel_mps2=sensor_head_accel_mps2,
+            inflator_kg_per_s=inflator_kg_per_s,
+            vent_area_m2=vent_area_m2,
+            vehicle=self.vehicle_motion(time_s),
+            info=self.info,
+            scenario=self.scenario,
+            warnings=self.run_warnings(float(time_s[-1]), inputs),
+        )
+
     # -- runs -----------------------------------------------------------
     def simulate(
         self,
@@ -334,18 +378,9 @@ class CrashModel:
         )
         if step >= 0:
             raise diverged(float(t[step]), bad, float(states[step, bad]))
-        return SimulationResult(
-            time_s=t,
-            states=states,
-            outputs=outputs,
-            sensor_head_accel_mps2=outputs[:, int(Output.HEAD_ACCEL)] + noise,
-            inflator_kg_per_s=np.append(phi, phi[-1]),
-            vent_area_m2=np.append(vent, vent[-1]),
-            vehicle=self.vehicle_motion(t),
-            info=self.info,
-            scenario=self.scenario,
-            warnings=self.run_warnings(float(t[-1]), warn_inputs),
-        )
+        sensor = outputs[:, int(Output.HEAD_ACCEL)] + noise
+        held_phi, held_vent = np.append(phi, phi[-1]), np.append(vent, vent[-1])
+        return self.result(t, states, outputs, sensor, held_phi, held_vent, inputs=warn_inputs)
 
     @property
     def pulse_table(self) -> tuple[FloatArray, FloatArray]:
@@ -398,17 +433,9 @@ class CrashModel:
             x = sol.y[:, -1].copy()
             states[k + 1] = x
         dynamics.evaluate(t[-1], x, float(phi[-1]), float(vent[-1]), p, pt, pa, dx, outputs[-1])
-        return SimulationResult(
-            time_s=t,
-            states=states,
-            outputs=outputs,
-            sensor_head_accel_mps2=outputs[:, int(Output.HEAD_ACCEL)].copy(),
-            inflator_kg_per_s=np.append(phi, phi[-1]),
-            vent_area_m2=np.append(vent, vent[-1]),
-            vehicle=self.vehicle_motion(t),
-            info=self.info,
-            scenario=self.scenario,
-            warnings=self.run_warnings(float(t[-1]), inputs),
+        sensor = outputs[:, int(Output.HEAD_ACCEL)].copy()
+        return self.result(
+            t, states, outputs, sensor, np.append(phi, phi[-1]), np.append(vent, vent[-1]), inputs=inputs
         )
 
 
@@ -506,15 +533,5 @@ class EmbeddedRun:
         """The whole run's result, once :meth:`step` has returned None."""
         if self.k < self.t.size:
             raise ParameterError(f"the run is at t = {self.t[self.k] * 1e3:g} ms; step it to its end first")
-        return SimulationResult(
-            time_s=self.t,
-            outputs=self.outputs,
-            sensor_head_accel_mps2=self.outputs[:, int(Output.HEAD_ACCEL)] + self.noise,
-            inflator_kg_per_s=self.phi,
-            vent_area_m2=self.vent,
-            vehicle=self.model.vehicle_motion(self.t),
-            info=self.model.info,
-            states=self.states,
-            scenario=self.model.scenario,
-            warnings=self.model.run_warnings(float(self.t[-1])),
-        )
+        sensor = self.outputs[:, int(Output.HEAD_ACCEL)] + self.noise
+        return self.model.result(self.t, self.states, self.outputs, sensor, self.phi, self.vent)

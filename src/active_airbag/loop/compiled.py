@@ -106,7 +106,6 @@ def run_compiled(model: CrashModel, bound: BoundLoop, *, seed: int | None = None
         A state became NaN or left its physical range (with the time and the state).
     """
     from ..crash.model import diverged, initial_state
-    from ..plant import SimulationResult
 
     t = bound.time_s
     n = t.size
@@ -131,15 +130,4 @@ def run_compiled(model: CrashModel, bound: BoundLoop, *, seed: int | None = None
     )
     if step >= 0:
         raise diverged(float(t[step]), bad, float(states[step, bad]))
-    return SimulationResult(
-        time_s=t,
-        outputs=outputs,
-        sensor_head_accel_mps2=outputs[:, _HEAD] + noise,
-        inflator_kg_per_s=phi,
-        vent_area_m2=vent,
-        vehicle=model.vehicle_motion(t),
-        info=model.info,
-        states=states,
-        scenario=model.scenario,
-        warnings=model.run_warnings(float(t[-1])),
-    )
+    return model.result(t, states, outputs, outputs[:, _HEAD] + noise, phi, vent)
