@@ -10,8 +10,8 @@
   input (thesis chapter 3) or both under a strategy (chapter 4), and their
   results; :mod:`.requirements`: what output switching asks of the actuators.
 
-:func:`run_loop` runs a program on a plant: compiled on the embedded model,
-stepped on any other.
+:func:`run_loop` (:mod:`.run`) runs a program on a plant: compiled on the
+embedded model, stepped on any other.
 """
 
 from __future__ import annotations
