@@ -120,3 +120,24 @@ def test_a_diverging_controlled_run_stops_with_the_time_and_the_state(model, ref
         model.simulate(controller=loop)
     with pytest.raises(SimulationDivergedError, match=r"simulation diverged at t = \d+\.\d+ ms: state"):
         loop.run_on(model, stepped=True)
+
+
+def test_a_dual_loop_refuses_a_single_input_strategy(reference):
+    from active_airbag.controllers import VentOnly
+    from active_airbag.errors import ParameterError
+
+    with pytest.raises(ParameterError, match=r"strategy = VentOnly\(\): a dual-input loop takes one of Parallel"):
+        DualInputLoop(INFLATOR, VENT, VentOnly(), reference, 1.7e-3)
+
+
+def test_a_stepped_run_on_other_instants_than_the_loops_is_refused(model, reference):
+    from active_airbag.errors import ParameterError
+    from active_airbag.loop import bind
+    from active_airbag.loop.stepped import run_stepped
+    from active_airbag.plant import RunOptions
+
+    loop = DualInputLoop(INFLATOR, VENT, OutputSwitching(), reference, model.info.vent_reference_m2)
+    loop.reset(dt_s=model.info.control_dt_s, original=model.original_inputs())
+    short = bind(loop.program(), model, model.original_inputs(), model.instants(0.01))
+    with pytest.raises(ParameterError, match=r"instant 101 is at 10.1 ms, the loop's is none after 10 ms"):
+        run_stepped(model, short, RunOptions(end_time_s=0.02))

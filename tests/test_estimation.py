@@ -114,8 +114,8 @@ def test_estimated_feedback_runs_on_any_plant_given_an_estimator(nominal):
     setup = estimator_setup(nominal, SensorParams())  # the external plant has no [sensors]: the defaults' noise
     loop = dataclasses.replace(_loop(nominal, reference, feedback="estimated"), estimator=setup)
     stepped = loop.run_on(external)
-    if nominal.scenario.sensors == SensorParams():
-        np.testing.assert_allclose(stepped.outputs, compiled.outputs, rtol=1e-9, atol=1e-9)
+    assert nominal.scenario.sensors == SensorParams()  # so both runs see the same car-signal noise
+    np.testing.assert_allclose(stepped.outputs, compiled.outputs, rtol=1e-9, atol=1e-9)
     assert summarize(stepped).hic36 < 0.5 * summarize(nominal.simulate()).hic36  # the estimate's loop acts
     with pytest.raises(ParameterError, match="feedback = 'camera'"):
         _loop(nominal, reference, feedback="camera")

@@ -38,7 +38,6 @@ from .controllers.strategies import (
     OutputSwitching,
     Parallel,
     Strategy,
-    VentOnly,
 )
 from .crash.actuators import plant_actuators
 from .crash.model import CrashModel
@@ -438,18 +437,20 @@ def control_crash(
             f"reference = {type(reference).__name__}: needs the embedded model (it predicts the crash with it), "
             f"not the plant {plant.info.name!r}"
         )
-    single = isinstance(strategy, (InflatorOnly, VentOnly))
-    names = (["inflator"] if isinstance(strategy, InflatorOnly) else ["vent"]) if single else ["inflator", "vent"]
+    single_name = "inflator" if isinstance(strategy, InflatorOnly) else "vent"
+    names = ["inflator", "vent"] if isinstance(strategy, DUAL_STRATEGIES) else [single_name]
     designs = design_inputs(
         plant, names, baseline=baseline, target_bandwidth_hz=target_bandwidth_hz, automatic_tuning=automatic_tuning
     )
-    if not isinstance(strategy, DUAL_STRATEGIES):
-        loop = run_input_loop(
-            plant, designs[names[0]], profile, anti_windup=anti_windup, feedback=feedback, monitor=monitor
+    if isinstance(strategy, DUAL_STRATEGIES):
+        dual = run_dual(
+            plant, designs["inflator"], designs["vent"], profile, strategy, feedback=feedback, monitor=monitor
         )
-        return ControlledCrash(loop=loop, figures=loop.to_json())
-    dual = run_dual(plant, designs["inflator"], designs["vent"], profile, strategy, feedback=feedback, monitor=monitor)
-    return ControlledCrash(loop=dual.loop, figures=dual.to_json())
+        return ControlledCrash(loop=dual.loop, figures=dual.to_json())
+    loop = run_input_loop(
+        plant, designs[single_name], profile, anti_windup=anti_windup, feedback=feedback, monitor=monitor
+    )
+    return ControlledCrash(loop=loop, figures=loop.to_json())
 
 
 @dataclass(frozen=True, eq=False)

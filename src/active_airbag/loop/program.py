@@ -40,7 +40,7 @@ if TYPE_CHECKING:
     from ..plant import Plant, PlantInfo
     from ..reference import ReferenceProfile
 
-__all__ = ["FEEDBACKS", "BoundLoop", "LoopProgram", "ProgramLog", "bind"]
+__all__ = ["FEEDBACKS", "BoundLoop", "LoopProgram", "ProgramLog", "bind", "check_feedback"]
 
 FloatArray = NDArray[np.float64]
 

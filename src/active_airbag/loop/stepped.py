@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from ..errors import ParameterError
 from ..plant import Measurement, RunOptions, check_command
 from .period import loop_period, loop_predict
 from .program import BoundLoop
@@ -52,8 +53,15 @@ def run_stepped(plant: Plant, bound: BoundLoop, options: RunOptions) -> Simulati
     run = plant.start(options)
     measurement: Measurement | None = run.measurement()
     k = 0
+    t = bound.time_s
     while measurement is not None:
         tk = measurement.time_s
+        if k >= t.size or abs(tk - t[k]) > 1e-9 * t[1]:  # numba would read past the bound arrays otherwise
+            expected = f"{t[k] * 1e3:g} ms" if k < t.size else f"none after {t[-1] * 1e3:g} ms"
+            raise ParameterError(
+                f"plant {plant.info.name!r}: its run's instant {k} is at {tk * 1e3:g} ms, the loop's is {expected}; "
+                "the run must have the instants the loop was bound to"
+            )
         u_phi, u_vent = loop_period(
             k,
             tk,
