@@ -29,7 +29,7 @@ from active_airbag.outputs import MANIFEST
 
 AIRBAG = str(Path(sys.executable).parent / "airbag")
 PULSE = "t_s,accel_g\n0,0\n0.02,-30\n0.05,-25\n0.09,0\n"
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("bad-inputs")]  # one process runs the cases
 
 
 def _scenario(folder: Path, body: str, name: str = "s.toml") -> None:

@@ -274,6 +274,7 @@ def test_an_external_fmu_runs_through_a_mapping_and_is_identified(toy, tmp_path)
         load_mapping(bad)
 
 
+@pytest.mark.xdist_group("dask-cluster")  # one test process starts the shared cluster
 def test_a_study_runs_an_fmu_with_its_parameters_as_axes(toy, tmp_path, dask_scheduler):
     import pyarrow.parquet as pq
 

@@ -10,7 +10,7 @@ from active_airbag.errors import InputFileError
 from active_airbag.outputs import MANIFEST
 from active_airbag.report import RUN_KEYS, planned_files, reproduce
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("report")]  # one test process draws the report
 
 
 @pytest.fixture(scope="module")

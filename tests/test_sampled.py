@@ -149,3 +149,17 @@ def test_a_phase_crossing_python_control_reports_at_0_hz_through_an_integrator_i
     assert m.gain_margin == pytest.approx(true_gm) and m.gain_margin > 2.0
     dc = loop_margins(control.tf([1.0], [1.0]), control.tf([-0.5], [1.0, 1.0]))  # phase 180 deg at DC, |L(0)| 0.5
     assert dc.gain_margin == pytest.approx(2.0)
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"zeta": 0.3}, {"zeta": 0.05, "pole_hz": 300.0}])
+def test_the_batched_sampled_plant_response_is_python_controls(kwargs):
+    from active_airbag.controllers.sampled import sampled_plant, sampled_plant_response
+
+    plant = _plant_d(**kwargs)
+    plant = control.ss(plant.A, plant.B, plant.C, np.array([[7.5]]), DT)  # a feedthrough, one period late
+    f = np.logspace(0, math.log10(4999.0), 300)
+    ours = sampled_plant_response(plant, f)
+    theirs = np.squeeze(control.frequency_response(sampled_plant(plant), 2 * np.pi * f).complex)
+    np.testing.assert_allclose(ours, theirs, rtol=1e-10)
+    static = control.ss([], [], [], [[3.0]], DT)
+    np.testing.assert_allclose(sampled_plant_response(static, f), 3.0 * np.exp(-2j * np.pi * f * DT), rtol=1e-12)

@@ -114,6 +114,7 @@ def test_a_scheduler_that_does_not_answer_is_one_error(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("dask-cluster")  # one test process starts the shared cluster
 def test_envelope_v1_on_a_local_cluster(tmp_path, open_in_chromium, capsys, dask_scheduler):
     from active_airbag.cli import main
 
@@ -143,6 +144,7 @@ def test_envelope_v1_on_a_local_cluster(tmp_path, open_in_chromium, capsys, dask
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("dask-cluster")  # one test process starts the shared cluster
 def test_a_killed_worker_costs_no_row(tmp_path, dask_scheduler):
     import psutil
 

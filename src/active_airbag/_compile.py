@@ -49,7 +49,15 @@ from numba.core import config as _numba_config
 
 from ._version import __version__
 
-__all__ = ["KEEP_CACHES", "STALE_AFTER_S", "cache_dir", "compiled", "prune_stale_caches", "source_digest"]
+__all__ = [
+    "KEEP_CACHES",
+    "STALE_AFTER_S",
+    "cache_dir",
+    "compiled",
+    "prune_stale_caches",
+    "source_digest",
+    "toolkit_cache_folder",
+]
 
 KEEP_CACHES = 3
 """The toolkit's cache folders kept beside the current one, the most recently used first."""
@@ -76,15 +84,26 @@ def source_digest() -> str:
     return digest.hexdigest()[:12]
 
 
-def cache_dir() -> Path:
-    """Folder of the toolkit's compiled cache, ``NUMBA_CACHE_DIR`` first (see the module docstring)."""
-    if config.CACHE_DIR:
-        return Path(config.CACHE_DIR)
+def toolkit_cache_folder() -> Path:
+    """The toolkit's user cache folder of this version and these sources, ``<root>/<version>-<digest>``.
+
+    ``<root>`` is ``$XDG_CACHE_HOME/active-airbag`` (``~/.cache`` when unset;
+    ``%LOCALAPPDATA%`` on Windows). It holds the compiled code (``numba``,
+    unless ``NUMBA_CACHE_DIR`` is set) and the kept results
+    (:mod:`active_airbag._kept`).
+    """
     if sys.platform == "win32":
         base = Path(os.environ.get("LOCALAPPDATA") or Path.home() / "AppData" / "Local")
     else:
         base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return base / "active-airbag" / f"{__version__}-{source_digest()}" / "numba"
+    return base / "active-airbag" / f"{__version__}-{source_digest()}"
+
+
+def cache_dir() -> Path:
+    """Folder of the toolkit's compiled cache, ``NUMBA_CACHE_DIR`` first (see the module docstring)."""
+    if config.CACHE_DIR:
+        return Path(config.CACHE_DIR)
+    return toolkit_cache_folder() / "numba"
 
 
 def prune_stale_caches(

@@ -9,6 +9,7 @@ from dataclasses import dataclass, replace
 import control
 import numpy as np
 
+from .._kept import kept
 from ..errors import ParameterError
 from ..plant import Plant, SimulationResult
 from ..signals import InputSchedule
@@ -68,7 +69,7 @@ def design_input(
     default identification and criteria is kept for the process, keyed on
     every parameter of the scenario, the baseline's signals and the settings
     (identification and tuning are deterministic): asked for twice, it is
-    made once.
+    made once, and kept on disk for later processes (:mod:`active_airbag._kept`).
 
     Parameters
     ----------
@@ -100,14 +101,17 @@ def design_input(
         with its margins on each.
     """
     key = _design_key(model, channel, baseline, target_bandwidth_hz, automatic_tuning)
-    if key is not None and identification is None and criteria is None and step_design is None and key in _DESIGNS:
-        return _DESIGNS[key]
-    found = _design(
-        model, channel, baseline, identification, target_bandwidth_hz, automatic_tuning, criteria, step_design
-    )
-    if key is not None and identification is None and criteria is None and step_design is None:
-        _DESIGNS[key] = found
-    return found
+    if key is None or identification is not None or criteria is not None or step_design is not None:
+        return _design(
+            model, channel, baseline, identification, target_bandwidth_hz, automatic_tuning, criteria, step_design
+        )
+    if key not in _DESIGNS:
+        _DESIGNS[key] = kept(
+            "design",
+            _disk_key(model, key),
+            lambda: _design(model, channel, baseline, None, target_bandwidth_hz, automatic_tuning, None, None),
+        )
+    return _DESIGNS[key]
 
 
 _DESIGNS: dict[str, InputDesign] = {}
@@ -131,6 +135,18 @@ def _design_key(
         ):
             digest.update(np.ascontiguousarray(signal, dtype=float).tobytes())
     return f"{model.scenario!r}\n{channel!r}\n{bandwidth_hz!r}\n{tuning}\n{digest.hexdigest()}"
+
+
+def _disk_key(model: Plant, key: str) -> bytes:
+    """The key of a kept design: :func:`_design_key` and the model's numbers themselves (a pulse read from a
+    file is named by its path in the scenario; its samples decide the design)."""
+    from ..crash.model import CrashModel
+
+    assert isinstance(model, CrashModel)
+    digest = hashlib.sha256(key.encode())
+    for array in (model.params, *model.pulse_table):
+        digest.update(np.ascontiguousarray(array, dtype=float).tobytes())
+    return digest.hexdigest().encode()
 
 
 def _design(

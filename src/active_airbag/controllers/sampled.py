@@ -18,7 +18,7 @@ from ..errors import ParameterError
 from .discrete import DiscreteController, NoAntiWindup
 from .loopshaping import DesignCriteria, LoopMargins, LoopShapingController, _grid, _margins
 
-__all__ = ["sampled_controller", "sampled_loop", "sampled_loop_margins", "sampled_plant"]
+__all__ = ["sampled_controller", "sampled_loop", "sampled_loop_margins", "sampled_plant", "sampled_plant_response"]
 
 
 def sampled_loop(controller: LoopShapingController, plant: control.StateSpace) -> control.TransferFunction:
@@ -43,6 +43,36 @@ def sampled_plant(plant: control.StateSpace) -> control.LTI:
     a, b, cm, d = (np.asarray(m, dtype=float) for m in (plant.A, plant.B, plant.C, plant.D))
     strictly = control.ss(a, b, cm, np.zeros_like(d), dt)
     return control.parallel(strictly, control.tf([float(d.ravel()[0])], [1.0, 0.0], dt))
+
+
+def sampled_plant_response(plant: control.StateSpace, frequencies_hz: np.ndarray) -> np.ndarray:
+    """P(e^{j w dt}) of :func:`sampled_plant` on ``frequencies_hz``, all frequencies in one batched solve.
+
+    The same values as ``control.frequency_response(sampled_plant(plant), w)``
+    (the tests compare them), without its loop over the frequencies.
+
+    Parameters
+    ----------
+    plant : StateSpace
+        P(z), single input and output, discrete at the control period.
+    frequencies_hz : ndarray
+        Frequencies [Hz].
+
+    Returns
+    -------
+    ndarray of complex
+        C (zI - A)^-1 B + D z^-1 at z = exp(j 2 pi f dt).
+    """
+    dt = float(plant.dt)
+    if not (math.isfinite(dt) and dt > 0):
+        raise ParameterError(f"plant.dt = {plant.dt!r}: a sampled loop needs a discrete plant")
+    a, b, cm, d = (np.asarray(m, dtype=float) for m in (plant.A, plant.B, plant.C, plant.D))
+    z = np.exp(2j * np.pi * np.asarray(frequencies_hz, dtype=float) * dt)
+    n = a.shape[0]
+    if n == 0:
+        return float(d.ravel()[0]) / z
+    x = np.linalg.solve(z[:, None, None] * np.eye(n) - a, np.broadcast_to(b.astype(complex), (z.size, n, 1)))
+    return (cm @ x)[:, 0, 0] + float(d.ravel()[0]) / z
 
 
 def sampled_controller(controller: LoopShapingController, dt_s: float) -> control.TransferFunction:

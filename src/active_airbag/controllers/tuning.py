@@ -28,7 +28,7 @@ from .loopshaping import (
     _crossings,
     loop_margins,
 )
-from .sampled import sampled_loop_margins, sampled_plant
+from .sampled import sampled_loop_margins, sampled_plant_response
 
 __all__ = ["ControllerDesign", "evaluate_design", "gain_for_bandwidth", "plant_sign", "tune"]
 
@@ -305,8 +305,7 @@ class _Sampled:
     def of(cls, plants: Sequence[control.StateSpace]) -> _Sampled:
         dt = float(plants[0].dt)
         f = FREQUENCIES_HZ[FREQUENCIES_HZ < 0.5 / dt]
-        w = 2 * np.pi * f
-        return cls(dt, f, [np.squeeze(control.frequency_response(sampled_plant(p), w).complex) for p in plants])
+        return cls(dt, f, [sampled_plant_response(p, f) for p in plants])
 
     def loops(self, controller: LoopShapingController) -> list[np.ndarray]:
         from .discrete import DiscreteController, NoAntiWindup
