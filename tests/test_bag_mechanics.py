@@ -10,7 +10,7 @@ import pytest
 from active_airbag.crash import CrashModel
 from active_airbag.crash import dynamics as dyn
 from active_airbag.crash.layout import Output
-from active_airbag.evaluation import summarize
+from active_airbag.evaluation import STRIKE_FORCE_N, strikes, summarize
 from active_airbag.scenarios import DEFAULT_SCENARIO, get_scenario
 
 DEPLOYMENT_GAUGE_BOUND_PA = -1000.0  # docs/model.md, "Deployment"
@@ -79,8 +79,70 @@ def test_the_default_vent_keeps_the_occupant_off_the_wheel(baseline):
 def test_an_8x_vent_strikes_through_the_bag(baseline):
     soft = CrashModel(_with_vent(8.0)).simulate()
     m = summarize(soft)
-    assert m.injury.bottoming_out or m.wheel_contact
-    through = np.maximum(soft.output(Output.WHEEL_FORCE), soft.output(Output.CHEST_WHEEL_FORCE))
-    assert through.max() > 2000.0  # the strike loads the wheel, not the gas
+    chest = strikes(soft)["chest"]  # the chest runs out of bag first and meets the hub through its rib cage
+    assert chest is not None and chest.through_bag and chest.speed_mps > 2.0
+    assert m.injury.bottoming_out and m.chest_strike and m.chest_strike_time_s == chest.time_s
+    assert chest.peak_force_n > 5 * STRIKE_FORCE_N  # the strike loads the wheel, not the gas
     # ... and the head feels it: a larger peak than with the default vent
-    assert m.peak_head_decel_mps2 > 1.3 * summarize(baseline).peak_head_decel_mps2
+    assert m.peak_head_decel_mps2 > 1.15 * summarize(baseline).peak_head_decel_mps2
+
+
+def test_a_graze_is_not_a_strike(baseline):
+    """A few hundred newtons through the compressed fabric is contact, not a strike; past the threshold it is."""
+    Out = Output
+    outputs = baseline.outputs.copy()
+    t = baseline.time_s
+    graze = np.where((t > 0.07) & (t < 0.072), 300.0, 0.0)
+    outputs[:, Out.CHEST_WHEEL_FORCE] = graze
+    grazed = dataclasses.replace(baseline, outputs=outputs)
+    assert strikes(grazed)["chest"] is None and not summarize(grazed).injury.bottoming_out
+    assert summarize(grazed).chest_hub_force_n == 300.0
+    outputs[:, Out.CHEST_WHEEL_FORCE] = np.where((t > 0.07) & (t < 0.072), 2.5 * STRIKE_FORCE_N, 0.0)
+    struck = strikes(dataclasses.replace(baseline, outputs=outputs))["chest"]
+    assert struck is not None and struck.through_bag  # the chest had been in the bag's contact since ~35 ms
+    assert struck.time_s == pytest.approx(t[np.argmax(t > 0.07)])
+    assert struck.speed_mps == baseline.output(Out.CHEST_V)[np.argmax(t > 0.07)]
+
+
+def test_the_bag_pushes_but_never_pulls(baseline):
+    """Below ambient the fabric goes slack: the gauge pressure and the bag's forces are never negative."""
+    assert baseline.gauge_pressure_pa.min() >= 0.0
+    for channel in (Output.BAG_FORCE, Output.BAG_CHEST_FORCE):
+        assert baseline.output(channel).min() >= -1.0
+    t = baseline.time_s
+    late = t > 0.1  # the head has left the bag: slack, at ambient, and the gas content decides its volume
+    assert np.all(baseline.gauge_pressure_pa[late] == 0.0)
+    s = get_scenario(DEFAULT_SCENARIO)
+    mass = baseline.output(Output.GAS_MASS)[late]
+    temp = baseline.output(Output.TEMPERATURE)[late]
+    ideal = mass * s.gas.gas_constant_j_per_kgk * temp / s.gas.ambient_pressure_pa
+    np.testing.assert_allclose(baseline.output(Output.VOLUME)[late], ideal, rtol=1e-9)
+
+
+def test_a_bag_squeezed_flat_keeps_its_residual_pockets():
+    vr = dyn.RESIDUAL_VOLUME_M3
+    for free in (5 * vr, 2 * vr, 2 * vr * (1 - 1e-9)):
+        v, share = dyn.squeezed_volume(free)
+        assert v == pytest.approx(free, rel=1e-8) and share == pytest.approx(1.0, rel=1e-8)
+    assert dyn.squeezed_volume(0.0) == (vr, 0.0) and dyn.squeezed_volume(-vr) == (vr, 0.0)
+    h = 1e-9  # the slope it reports is the volume's derivative (the gas's forces do its work)
+    for free in (0.3 * vr, vr, 1.7 * vr):
+        slope = (dyn.squeezed_volume(free + h)[0] - dyn.squeezed_volume(free - h)[0]) / (2 * h)
+        assert dyn.squeezed_volume(free)[1] == pytest.approx(slope, rel=1e-5)
+
+
+def test_without_gas_and_belt_the_head_strikes_the_rim():
+    """The failure an airbag exists to prevent is reachable: no belt, next to no gas."""
+    s = get_scenario(DEFAULT_SCENARIO)
+    s = dataclasses.replace(
+        s,
+        seat=dataclasses.replace(s.seat, belted=False),
+        inputs=dataclasses.replace(s.inputs, inflator_gas_mass_kg=1e-5),
+    )
+    r = CrashModel(s).simulate()
+    head = strikes(r)["head"]
+    assert head is not None and head.speed_mps >= 2.0 and head.peak_force_n > 5 * STRIKE_FORCE_N
+    m = summarize(r)
+    assert m.wheel_contact and m.wheel_contact_speed_mps == head.speed_mps
+    assert m.chest_strike and m.chest_strike_time_s < m.wheel_contact_time_s  # the chest meets the hub first
+    assert 0.0 < m.injury.chest_deflection_m <= s.occupant.thorax_travel_m

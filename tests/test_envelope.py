@@ -56,24 +56,36 @@ def test_scaling_follows_the_dimensional_analysis(key):
 
 @pytest.mark.parametrize("key", list(OCCUPANTS))
 def test_a_preset_sits_in_the_same_car(key):
+    """The wheel, the bolster and the D-ring stay in the car; the dummy sits where its reach puts it."""
     s = with_occupant(BASE, key)
     p0, p = pack_parameters(BASE), pack_parameters(s)
-    assert p[Param.WHEEL_X] == pytest.approx(p0[Param.WHEEL_X])  # the wheel has not moved relative to the H-point
-    assert s.occupant.initial_face_x_m + s.wheel.initial_distance_m == pytest.approx(p0[Param.WHEEL_X])
+    seated = s.occupant.seated_track_offset_m
+    assert seated == pytest.approx(FEMUR_50M_M * (1.0 - length_scale(key)))  # a shorter thigh sits forward
+    for k in (Param.WHEEL_X, Param.WHEEL_X_CHEST, Param.D_RING_X):  # car-fixed, seen from the moved H-point
+        assert p0[k] - p[k] == pytest.approx(seated, abs=1e-15)
+    assert s.wheel == BASE.wheel
+    face_rim = s.wheel.rim_x_m - seated - s.occupant.initial_face_x_m
+    assert s.initial_head_wheel_distance_m == pytest.approx(face_rim)
+    assert p[Param.KNEE_GAP] == pytest.approx(p0[Param.KNEE_GAP])  # every dummy's knees as far from the bolster
     bolster = FEMUR_50M_M * length_scale(key) + s.occupant.knee_gap_m
-    assert bolster == pytest.approx(FEMUR_50M_M + BASE.occupant.knee_gap_m)
-    assert (s.belt, s.airbag, s.pulse) == (BASE.belt, BASE.airbag, BASE.pulse)
+    assert bolster == pytest.approx(FEMUR_50M_M + BASE.occupant.knee_gap_m)  # ... which has not moved
+    assert (s.belt, s.airbag, s.pulse, s.seat) == (BASE.belt, BASE.airbag, BASE.pulse, BASE.seat)
+    # a smaller dummy sits closer to the wheel, a larger one further from it
+    order = [with_occupant(BASE, k).initial_head_wheel_distance_m for k in ("hiii-5f", "hiii-50m", "hiii-95m")]
+    assert order == sorted(order)
 
 
 def test_the_seat_track_moves_the_occupant_against_the_car():
     fwd = dataclasses.replace(BASE, seat=SeatParams(track_offset_m=SEAT_POSITIONS["forward"]))
     p0, p = pack_parameters(BASE), pack_parameters(fwd)
-    for k in (Param.WHEEL_X, Param.D_RING_X, Param.KNEE_GAP):
+    for k in (Param.WHEEL_X, Param.WHEEL_X_CHEST, Param.D_RING_X, Param.KNEE_GAP):
         assert p0[k] - p[k] == pytest.approx(0.05)
     assert (p[Param.BUCKLE_X], p[Param.LAP_ANCHOR_X]) == (p0[Param.BUCKLE_X], p0[Param.LAP_ANCHOR_X])
     model = CrashModel(fwd)
-    assert model.info.initial_head_wheel_distance_m == pytest.approx(0.39)
-    assert model.simulate().output(Output.HEAD_WHEEL_DISTANCE)[0] == pytest.approx(0.39)
+    assert model.info.initial_head_wheel_distance_m == pytest.approx(0.39, abs=1e-4)
+    assert model.simulate().output(Output.HEAD_WHEEL_DISTANCE)[0] == pytest.approx(
+        model.info.initial_head_wheel_distance_m
+    )
     assert fwd.seat.position == "forward"
     with pytest.raises(ParameterError, match=r"seat\.track_offset_m = 0\.1: puts the knees into the bolster"):
         dataclasses.replace(BASE, seat=SeatParams(track_offset_m=0.1))
@@ -84,11 +96,12 @@ def test_an_unbelted_occupant_has_no_belt_load_and_travels_further():
     loose = CrashModel(dataclasses.replace(BASE, seat=SeatParams(belted=False))).simulate()
     for ch in (Output.SHOULDER_BELT_FORCE, Output.LAP_BELT_FORCE):
         assert np.all(loose.output(ch) == 0.0)
-    # the sternum is loaded by the bag and the wheel alone: deflection = chest load / thorax stiffness
+    # the sternum is loaded by the bag and the hub alone: off the hub, deflection at most bag load / thorax stiffness
     k = BASE.occupant.thorax_stiffness_n_per_m
-    chest = loose.output(Output.BAG_CHEST_FORCE) + loose.output(Output.CHEST_WHEEL_FORCE)
-    assert np.all(loose.output(Output.CHEST_DEFLECTION) <= np.maximum(chest, 0.0) / k + 1e-12)
-    assert np.max(chest) > 0.0
+    bag, hub = loose.output(Output.BAG_CHEST_FORCE), loose.output(Output.CHEST_WHEEL_FORCE)
+    off = hub == 0.0
+    assert np.all(loose.output(Output.CHEST_DEFLECTION)[off] <= np.maximum(bag[off], 0.0) / k + 1e-12)
+    assert np.max(bag) > 0.0 and np.max(loose.output(Output.CHEST_DEFLECTION)) <= BASE.occupant.thorax_travel_m
     # the pelvis slides further, into the knee bolster (0.09 m away), which then takes the lap belt's share
     assert np.max(loose.states[:, 0]) > np.max(belted.states[:, 0]) + 0.02
     assert np.max(loose.output(Output.KNEE_FORCE)) > np.max(belted.output(Output.KNEE_FORCE))
@@ -151,12 +164,12 @@ def test_a_scenario_file_selects_preset_seat_and_barrier(tmp_path):
     assert s.occupant.preset == "hiii-5f" and s.occupant.neck_damping_nms_per_rad == 3.0
     assert s.occupant.head_mass_kg == scaled_occupant("hiii-5f").head_mass_kg
     assert s.seat == SeatParams(track_offset_m=0.05, belted=False)
-    assert (
-        s.wheel.initial_distance_m == with_occupant(get_scenario("thesis-baseline"), "hiii-5f").wheel.initial_distance_m
-    )
+    seated = with_occupant(get_scenario("thesis-baseline"), "hiii-5f").occupant.seated_track_offset_m
+    assert s.occupant.seated_track_offset_m == seated > 0.0 and s.wheel == get_scenario("thesis-baseline").wheel
     assert isinstance(s.pulse, BarrierPulse) and s.pulse.impact_speed_mps == 17.8
-    f.write_text('[wheel]\ninitial_distance_m = 0.5\n[occupant]\npreset = "hiii-95m"\n')
-    assert load_scenario(f).wheel.initial_distance_m == 0.5  # the file's own value wins
+    f.write_text('[wheel]\ncentre_x_m = 0.30\n[occupant]\npreset = "hiii-95m"\nseated_track_offset_m = 0.0\n')
+    again = load_scenario(f)  # the file's own values win
+    assert again.wheel.centre_x_m == 0.30 and again.occupant.seated_track_offset_m == 0.0
 
 
 @pytest.mark.parametrize("key", list(OCCUPANTS))

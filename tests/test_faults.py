@@ -295,7 +295,7 @@ def test_the_monitored_inflator_adds_no_gas_above_the_pressure_cap():
 
 
 def test_the_stop_guard_keeps_the_chest_off_the_hub():
-    model = CrashModel(_corner("hiii-5f", "forward", 64))  # the conventional airbag keeps her chest 94 mm off
+    model = CrashModel(_corner("hiii-50m", "forward", 64))  # the conventional airbag keeps his chest off the hub
     conventional = model.simulate()
     reference = design_reference(conventional)
 
@@ -303,7 +303,7 @@ def test_the_stop_guard_keeps_the_chest_off_the_hub():
         loop = DualInputLoop(INFLATOR, VENT, OutputSwitching(2 * G), reference, A0, monitor=monitor)
         return loop, summarize(model.simulate(controller=loop))
 
-    _, unguarded = run(MonitorParams(stop_margin_m=0.0))  # the pressure cap alone lets her chest through the bag
+    _, unguarded = run(MonitorParams(stop_margin_m=0.0))  # the pressure cap alone lets his chest through the bag
     loop, guarded = run(MonitorParams())
     assert unguarded.injury.bottoming_out and not guarded.injury.bottoming_out
     assert not summarize(conventional).injury.bottoming_out and not guarded.wheel_contact

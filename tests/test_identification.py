@@ -14,6 +14,7 @@ from active_airbag.sysid import (
     run_step_experiments,
     superposition_check,
 )
+from active_airbag.sysid.experiments import contact_end, window_end
 from active_airbag.sysid.identify import GapRatioOrder
 
 
@@ -47,13 +48,22 @@ THESIS_VENT_WN_HZ = {0.05: 23.2, 0.06: 30.2, 0.07: 36.5, 0.08: 34.3}  # SPEC sec
 
 
 def test_the_vent_models_are_second_order_near_the_thesiss(vent):
-    """Order 2 from 50 to 80 ms (the default order rule) with wn within 30 % of the thesis's (docs/calibration.md)."""
+    """Order 2 from 50 to 70 ms (the default order rule) with wn within 30 % of the thesis's (docs/calibration.md).
+
+    At 80 ms the head leaves the bag 14 ms after the step, less than half a period of the thesis's 34 Hz: no
+    window that short shows the mode, and the order rule picks a first-order model, which still fits.
+    """
     by_tau = {round(m.tau_s, 3): m for m in vent.models}
     for tau, wn in THESIS_VENT_WN_HZ.items():
-        s = by_tau[tau].summary
+        m = by_tau[tau]
+        s = m.summary
+        if m.response.horizon_s - tau < 0.5 / wn:
+            assert s.order == 1 and m.fit_percent >= 75.0, (tau, s.order, m.fit_percent)
+            continue
         assert s.order == 2, (tau, s.order)
         assert s.wn_hz == pytest.approx(wn, rel=0.3), (tau, s.wn_hz)
         assert 0.0 < s.zeta < 1.0
+    assert sum(by_tau[tau].summary.order == 2 for tau in THESIS_VENT_WN_HZ) >= 3
 
 
 def _rebound_s(model):
@@ -118,11 +128,28 @@ def test_experiments_are_deterministic_across_threads(model):
         np.testing.assert_array_equal(pa.mean, pb.mean)
 
 
-def test_default_horizons_follow_the_thesis(inflator, vent):
-    ends = {round(m.tau_s * 1e3): round(m.response.horizon_s * 1e3) for m in inflator.models}
-    assert ends == {40: 90, 50: 90, 60: 90, 70: 98, 80: 97}
-    ends = {round(m.tau_s * 1e3): round(m.response.horizon_s * 1e3) for m in vent.models}
-    assert ends == {40: 90, 50: 90, 60: 90, 70: 90, 80: 98}
+def test_default_horizons_follow_the_thesis_until_the_head_leaves_the_bag(inflator, vent, model):
+    """The thesis's horizons (SPEC section 2.3), each window cut where the baseline's head leaves the bag."""
+    design = StepDesign()
+    thesis = {
+        "inflator": {40: 90, 50: 90, 60: 90, 70: 98, 80: 97},
+        "vent": {40: 90, 50: 90, 60: 90, 70: 90, 80: 98},
+    }
+    released = contact_end(model.simulate())
+    assert released is not None and 0.09 < released < 0.098  # the slack bag lets the head go before 98 ms
+    for ident, channel in ((inflator, InflatorChannel()), (vent, VentChannel())):
+        for m in ident.models:
+            horizon = design.horizon_for(m.tau_s, channel)
+            assert round(horizon * 1e3) == thesis[channel.name][round(m.tau_s * 1e3)]
+            assert m.response.horizon_s == pytest.approx(min(horizon, released))
+            assert window_end(design, m.tau_s, channel, released) == m.response.horizon_s
+    assert window_end(design, 0.07, InflatorChannel(), None) == pytest.approx(0.098)  # a plant without the channel
+
+
+def test_the_inflator_models_explain_their_data_at_every_operating_point(inflator):
+    """With the windows in the head's contact, every inflator model fits its data by 70 % or more."""
+    for m in inflator.models:
+        assert m.fit_percent >= 70.0, (m.tau_s, m.fit_percent)
 
 
 def test_gap_rule_is_available(model, inflator):

@@ -51,13 +51,19 @@ def test_the_table_reads_its_channels(baseline):
     direct = nij(baseline.time_s, fz, my, table.limits.nij_intercepts)
     assert table.nij == pytest.approx(direct.value) and table.nij_combination == direct.combination
     assert table.bottoming_out is False
-    # the chest deflection follows the belt: thorax stiffness halved, deflection doubled
+    # the chest deflection follows the belt: thorax stiffness at 3/4, deflection at 4/3
     s = get_scenario(DEFAULT_SCENARIO)
-    soft = dataclasses.replace(
-        s, occupant=dataclasses.replace(s.occupant, thorax_stiffness_n_per_m=0.5 * s.occupant.thorax_stiffness_n_per_m)
-    )
-    r2 = CrashModel(soft).simulate()
-    assert injury_table(r2).chest_deflection_m == pytest.approx(2.0 * table.chest_deflection_m, rel=1e-9)
+    k = s.occupant.thorax_stiffness_n_per_m
+
+    def with_thorax(factor):
+        return dataclasses.replace(s, occupant=dataclasses.replace(s.occupant, thorax_stiffness_n_per_m=factor * k))
+
+    softer = injury_table(CrashModel(with_thorax(0.75)).simulate())
+    assert softer.chest_deflection_m == pytest.approx(table.chest_deflection_m / 0.75, rel=1e-9)
+    assert not table.chest_deflection_at_travel and not softer.chest_deflection_at_travel
+    # ... until the rib cage meets the spine: the deflection stops at the travel, and the row says so
+    soft = injury_table(CrashModel(with_thorax(0.4)).simulate())
+    assert soft.chest_deflection_m == s.occupant.thorax_travel_m and soft.chest_deflection_at_travel
 
 
 def test_a_plant_without_a_channel_gets_none(baseline):

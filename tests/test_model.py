@@ -122,7 +122,8 @@ def test_outputs_are_physical(model):
     assert np.all(r.output(Output.VOLUME) > 0)
     assert np.all(r.output(Output.SHOULDER_BELT_FORCE) <= r.scenario.belt.load_limit_n * 1.2)
     d = r.output(Output.HEAD_WHEEL_DISTANCE)
-    assert d[0] == pytest.approx(r.scenario.wheel.initial_distance_m)
+    assert d[0] == pytest.approx(r.scenario.initial_head_wheel_distance_m)
+    assert d[0] == pytest.approx(0.44, abs=1e-4)  # the thesis's l0 for the 50th male at mid track
 
 
 @pytest.mark.parametrize("key", scenario_keys())

@@ -30,7 +30,8 @@ def test_default_is_the_thesis_baseline():
     assert s.inputs.inflator_fire_time_s == pytest.approx(0.006)
     assert s.inputs.vent_area_m2 == pytest.approx(1.73e-3)
     assert s.inputs.vent_open_time_s == pytest.approx(0.0245)
-    assert s.wheel.initial_distance_m == pytest.approx(0.44)
+    assert s.initial_head_wheel_distance_m == pytest.approx(0.44, abs=1e-4)  # l0
+    assert s.initial_chest_hub_distance_m == pytest.approx(0.30, abs=1e-4)
     assert s.occupant.total_mass_kg == pytest.approx(66.85, abs=0.5)  # HIII 50th less lower legs
 
 

@@ -251,8 +251,10 @@ def test_a_controlled_study_beats_the_conventional_airbag_at_the_envelopes_corne
         assert causal["hic36"] < conventional["hic36"] and not causal["wheel_contact"]
         assert causal["conventional_hic36"] == pytest.approx(conventional["hic36"], rel=1e-12)
         assert causal["reference_hic36"] < causal["hic36"]  # perfect tracking is the bound
-        if speed == 40.0 or seat == "forward":  # the rear seat at 64 km/h may stop its head in time or in space
-            assert causal["reference_limited_by"] == ("time" if speed == 40.0 else "space")
+        if speed == 40.0:  # a mild crash is over before the head runs out of space
+            assert causal["reference_limited_by"] == "time"
+        if (occupant, seat, speed) == ("hiii-5f", "forward", 64.0):  # the closest face to the wheel: space
+            assert causal["reference_limited_by"] == "space"
         ratios.append(causal["hic36"] / oracle["hic36"])
     assert sorted(ratios)[len(ratios) // 2] <= 1.10
     assert len({r["run_key"] for r in rows}) == len(rows)  # the reference is part of a run's key

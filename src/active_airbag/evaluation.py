@@ -18,9 +18,18 @@ deceleration negative):
 * crash over: the first instant after the closest approach from which the
   head's acceleration stays within ``REST_BAND_MPS2`` for ``REST_WINDOW_S``,
   i.e. the head again moves with the (stopped) car;
-* wheel contact: the face loads the rim through the bottomed-out bag (wheel
-  force on the head above zero); bottoming out: the head or the upper chest
-  does (the gas-filled thickness in front of it is gone).
+* strikes (:class:`Strike`): a zone (the face at the rim, the upper chest
+  at the hub) strikes the wheel when its hard contact (the bag compressed
+  to its fabric thickness in front of it, or no bag between) loads the
+  wheel with more than ``STRIKE_FORCE_N``; a lighter touch of the
+  compressed fabric is a graze, not a strike. The strike's time is the
+  instant that force is passed, its speed the zone's speed toward the wheel
+  when the hard contact began, its force the contact's peak;
+* wheel contact: the head strikes the rim; bottoming out: the head or the
+  upper chest strikes the wheel through the bag (the zone had been in the
+  gas-filled bag's contact before: the bag ran out of stroke in front of
+  it), as against a strike with no bag between (a bag that did not deploy
+  or was already empty).
 
 The injury table (``InjuryTable``) adds, with the dummy's limits
 (:mod:`active_airbag.injury.limits`): chest deflection, upper-neck tension,
@@ -47,14 +56,21 @@ __all__ = [
     "CONTACT_THRESHOLD_N",
     "REST_BAND_MPS2",
     "REST_WINDOW_S",
+    "STRIKE_FORCE_N",
     "CrashSummary",
     "InjuryTable",
+    "Strike",
     "injury_table",
     "rise_rate",
+    "strikes",
     "summarize",
 ]
 
 CONTACT_THRESHOLD_N = 50.0
+STRIKE_FORCE_N = 1000.0
+"""Hard-contact force that makes a strike [N]: about 20 times the head's weight and a quarter of the bag's own
+peak force on the head. A graze of the compressed fabric (tens of newtons) stays below it; a zone that meets
+the rim (1 kN/mm) at 1 m/s or more through a bottomed-out bag passes it within a millisecond."""
 REST_BAND_MPS2 = 2.0 * GRAVITY_MPS2
 REST_WINDOW_S = 0.010
 SLAP_RESPONSE_S = 0.002
@@ -68,8 +84,78 @@ def _episodes(mask: np.ndarray) -> list[tuple[int, int]]:
 
 
 @dataclass(frozen=True)
+class Strike:
+    """A zone's strike on the steering wheel (see the module docstring).
+
+    Attributes
+    ----------
+    region : str
+        ``head`` (the face at the rim) or ``chest`` (the upper chest at the hub).
+    time_s : float
+        When the hard contact's force passed ``STRIKE_FORCE_N`` [s].
+    speed_mps : float
+        The zone's speed toward the wheel when the hard contact began [m/s].
+    peak_force_n : float
+        The hard contact's largest force [N].
+    through_bag : bool
+        The zone had been in the gas-filled bag's contact before: the bag bottomed out in front of it.
+    """
+
+    region: str
+    time_s: float
+    speed_mps: float
+    peak_force_n: float
+    through_bag: bool
+
+
+_STRIKE_CHANNELS = {
+    "head": (Output.WHEEL_FORCE, Output.HEAD_V, Output.BAG_FORCE),
+    "chest": (Output.CHEST_WHEEL_FORCE, Output.CHEST_V, Output.BAG_CHEST_FORCE),
+}
+
+
+def strikes(result: SimulationResult) -> dict[str, Strike | None]:
+    """The strike of each zone on the wheel, or None where it has none (or the plant lacks the channels)."""
+    t = result.time_s
+    out: dict[str, Strike | None] = {}
+    for region, (force_channel, speed_channel, bag_channel) in _STRIKE_CHANNELS.items():
+        force = result.output(force_channel)
+        if not np.all(np.isfinite(force)):
+            out[region] = None
+            continue
+        hard = np.nonzero(force > STRIKE_FORCE_N)[0]
+        if not hard.size:
+            out[region] = None
+            continue
+        k = int(hard[0])
+        start = k
+        while start > 0 and force[start - 1] > 0.0:  # back to where this hard contact began
+            start -= 1
+        speed = result.output(speed_channel)
+        bag = result.output(bag_channel)
+        out[region] = Strike(
+            region=region,
+            time_s=float(t[k]),
+            speed_mps=float(speed[start]) if np.isfinite(speed[start]) else float("nan"),
+            peak_force_n=float(np.max(force)),
+            through_bag=bool(np.all(np.isfinite(bag[:start])) and np.any(bag[:start] > CONTACT_THRESHOLD_N)),
+        )
+    return out
+
+
+@dataclass(frozen=True)
 class CrashSummary:
-    """Headline figures of one run (SI units; times in seconds)."""
+    """Headline figures of one run (SI units; times in seconds).
+
+    ``wheel_contact`` and its time and speed are the head's strike on the
+    rim (:class:`Strike`), ``head_rim_force_n`` the largest force of the
+    face's hard contact with it (a graze below ``STRIKE_FORCE_N`` included);
+    ``chest_strike`` and the ``chest_*`` figures the same for the upper
+    chest at the hub. ``peak_bag_pressure_pa`` is the largest gauge
+    pressure from the head's contact on (the pressure the occupant meets),
+    ``breakout_pressure_pa`` the deployment's peak before it (the pack
+    bursting its cover); a run without contact has both over the whole run.
+    """
 
     hic36: float
     hic36_t1_s: float
@@ -87,10 +173,16 @@ class CrashSummary:
     wheel_contact: bool
     wheel_contact_time_s: float | None
     wheel_contact_speed_mps: float | None
+    head_rim_force_n: float | None
+    chest_strike: bool
+    chest_strike_time_s: float | None
+    chest_strike_speed_mps: float | None
+    chest_hub_force_n: float | None
     crash_over_s: float | None
     chest_3ms_clip_mps2: float
     peak_belt_force_n: float
     peak_bag_pressure_pa: float
+    breakout_pressure_pa: float
     max_head_excursion_m: float
     injury: InjuryTable
 
@@ -138,7 +230,10 @@ class InjuryTable:
     shoulder_belt_n, lap_belt_n : float or None
         Peak webbing forces [N].
     bottoming_out : bool
-        The head or the chest loaded the wheel through the bottomed-out bag.
+        The head or the chest struck the wheel through the bag (:class:`Strike`).
+    chest_deflection_at_travel : bool
+        The chest deflection reached the dummy's sternum travel (``PlantInfo.thorax_travel_m``): the rib cage
+        met the spine, beyond what the dummy measures; False where the plant does not say its travel.
     limits : InjuryLimits
         The dummy's limits.
     """
@@ -154,6 +249,7 @@ class InjuryTable:
     shoulder_belt_n: float | None
     lap_belt_n: float | None
     bottoming_out: bool
+    chest_deflection_at_travel: bool
     limits: InjuryLimits
 
     def ratios(self, head: dict[str, float]) -> dict[str, float]:
@@ -223,9 +319,10 @@ def injury_table(result: SimulationResult) -> InjuryTable:
     neck_ok = tension is not None and bool(np.all(np.isfinite(moment)))
     n = nij(t, result.output(Output.NECK_TENSION), moment, limits.nij_intercepts) if neck_ok else None
     knee = _peak(result, Output.KNEE_FORCE)
-    wheel = [_peak(result, c) for c in (Output.WHEEL_FORCE, Output.CHEST_WHEEL_FORCE)]
+    deflection = _peak(result, Output.CHEST_DEFLECTION)
+    travel = result.info.thorax_travel_m
     return InjuryTable(
-        chest_deflection_m=_peak(result, Output.CHEST_DEFLECTION),
+        chest_deflection_m=deflection,
         neck_tension_n=None if tension is None else max(tension, 0.0),
         neck_compression_n=None if compression is None else max(compression, 0.0),
         neck_moment_nm=float(np.max(np.abs(moment))) if neck_ok else None,
@@ -235,9 +332,17 @@ def injury_table(result: SimulationResult) -> InjuryTable:
         femur_loading_rate_n_per_s=None if knee is None else rise_rate(t, 0.5 * result.output(Output.KNEE_FORCE)),
         shoulder_belt_n=_peak(result, Output.SHOULDER_BELT_FORCE),
         lap_belt_n=_peak(result, Output.LAP_BELT_FORCE),
-        bottoming_out=any(w is not None and w > 0.0 for w in wheel),
+        bottoming_out=any(s is not None and s.through_bag for s in strikes(result).values()),
+        chest_deflection_at_travel=bool(
+            travel is not None and deflection is not None and deflection >= travel * (1.0 - 1e-9)
+        ),
         limits=limits,
     )
+
+
+def _first(t: np.ndarray, mask: np.ndarray) -> float | None:
+    hits = np.nonzero(mask)[0]
+    return float(t[hits[0]]) if hits.size else None
 
 
 def summarize(result: SimulationResult) -> CrashSummary:
@@ -264,10 +369,12 @@ def summarize(result: SimulationResult) -> CrashSummary:
         slap_t, slap_a = float(t[j]), float(-a[k])
     dist = result.output(Output.HEAD_WHEEL_DISTANCE)
     imin = int(np.argmin(dist))
-    wheel = result.output(Output.WHEEL_FORCE)
-    hit = np.nonzero(wheel > 0.0)[0]
-    hit_t = float(t[hit[0]]) if hit.size else None
-    hit_v = float(result.output(Output.HEAD_V)[hit[0]]) if hit.size else None
+    struck = strikes(result)
+    head, chest = struck["head"], struck["chest"]
+    gauge = result.gauge_pressure_pa
+    touch = onset if onset is not None else _first(t, bag > CONTACT_THRESHOLD_N)
+    loading = gauge if touch is None else gauge[t >= touch]
+    deploying = gauge if touch is None or not np.any(t < touch) else gauge[t < touch]
     over = None
     width = max(1, round(REST_WINDOW_S / result.dt_s))
     calm = np.concatenate(([0], np.cumsum(np.abs(a) <= REST_BAND_MPS2)))
@@ -289,13 +396,19 @@ def summarize(result: SimulationResult) -> CrashSummary:
         slap_decel_mps2=slap_a,
         min_head_wheel_distance_m=float(dist[imin]),
         t_min_distance_s=float(t[imin]),
-        wheel_contact=bool(hit.size),
-        wheel_contact_time_s=hit_t,
-        wheel_contact_speed_mps=hit_v,
+        wheel_contact=head is not None,
+        wheel_contact_time_s=None if head is None else head.time_s,
+        wheel_contact_speed_mps=None if head is None else head.speed_mps,
+        head_rim_force_n=_peak(result, Output.WHEEL_FORCE),
+        chest_strike=chest is not None,
+        chest_strike_time_s=None if chest is None else chest.time_s,
+        chest_strike_speed_mps=None if chest is None else chest.speed_mps,
+        chest_hub_force_n=_peak(result, Output.CHEST_WHEEL_FORCE),
         crash_over_s=over,
         chest_3ms_clip_mps2=clip_3ms(t, result.output(Output.CHEST_ACCEL)),
         peak_belt_force_n=float(np.max(result.output(Output.SHOULDER_BELT_FORCE))),
-        peak_bag_pressure_pa=float(np.max(result.gauge_pressure_pa)),
+        peak_bag_pressure_pa=float(np.max(loading)),
+        breakout_pressure_pa=float(np.max(deploying)),
         max_head_excursion_m=float(np.max(result.output(Output.HEAD_X) - result.output(Output.HEAD_X)[0])),
         injury=injury_table(result),
     )

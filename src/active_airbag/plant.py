@@ -79,6 +79,10 @@ class PlantInfo:
         bottomed out (the compressed fabric and pack): the reference's space
         is the face-wheel distance less this [m]; 0 for a plant that does
         not say.
+    thorax_travel_m : float or None
+        The dummy's sternum travel: a chest deflection that reaches it is
+        outside the dummy's range (flagged); None for a plant that does not
+        say.
     """
 
     name: str
@@ -90,6 +94,7 @@ class PlantInfo:
     initial_head_wheel_distance_m: float
     dummy: str = "hiii-50m"
     bottomed_thickness_m: float = 0.0
+    thorax_travel_m: float | None = None
 
 
 @dataclass(frozen=True, kw_only=True)

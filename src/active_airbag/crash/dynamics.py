@@ -46,6 +46,7 @@ __all__ = [
     "run_open_loop",
     "spheroid_section",
     "spheroid_volume",
+    "squeezed_volume",
     "zone_area",
     "zone_volume",
 ]
@@ -160,6 +161,7 @@ WX, WXC, KW, CW, G, KSP = (
 )
 CRIT, CHOKE, TPTD = _P["CRITICAL_RATIO"], _P["CHOKE_FACTOR"], _P["PRETENSIONER_DURATION"]
 LBC, LOC, KTH, BST = _P["BAG_CHEST_HEIGHT"], _P["CONDYLE"], _P["K_THORAX"], _P["BELT_STERNUM"]
+TTR = _P["THORAX_TRAVEL"]
 CUF, CSL, KRA, CRA, CRIMP = _P["C_UNFOLD"], _P["C_SLAP"], _P["K_RAMP"], _P["C_RAMP"], _P["CRIMP"]
 
 _O_BAG_FORCE = int(Output.BAG_FORCE)
@@ -331,6 +333,43 @@ def zone_volume(intrusion: float, area: float, saturation: float) -> float:
     return area * (intrusion * intrusion / saturation - intrusion**3 / (3.0 * saturation * saturation))
 
 
+RESIDUAL_VOLUME_M3 = 1.0e-4
+"""Gas left among the folds of a bag squeezed flat against the wheel [m^3] (see :func:`squeezed_volume`)."""
+
+
+@compiled()
+def squeezed_volume(free: float) -> tuple[float, float]:
+    """The gas volume of a bag whose envelope less the zones' displaced volumes is ``free``, and dV/d(free).
+
+    The occupant can squeeze the envelope flat (``free`` down to zero or
+    below: the zones' caps overlap where the bag has no gas left); the gas
+    then sits in the pockets of the folds, ``RESIDUAL_VOLUME_M3`` V_r (8 %
+    of the folded pack's own volume), and escapes through the vent and the
+    fabric while the zones meet the wheel through the compressed fabric.
+    Between 0 and 2 V_r the volume blends into that floor with a continuous
+    slope, V = V_r + free^2 / (4 V_r); above it V = free. The slope is the
+    share of each zone's (and the panel's) motion that still changes the
+    gas volume, so the gas's forces scale by it and its work stays that of
+    the forces (virtual work).
+
+    Parameters
+    ----------
+    free : float
+        Envelope volume less the head's and the chest's displaced volumes [m^3].
+
+    Returns
+    -------
+    (float, float)
+        The gas volume [m^3] and dV/d(free) in [0, 1] [-].
+    """
+    vr = RESIDUAL_VOLUME_M3
+    if free >= 2.0 * vr:
+        return free, 1.0
+    if free > 0.0:
+        return vr + free * free / (4.0 * vr), free / (2.0 * vr)
+    return vr, 0.0
+
+
 @compiled()
 def _pulse_accel(t: float, grid: np.ndarray, pulse_a: np.ndarray) -> float:
     """Vehicle acceleration, linear between the samples of a uniform table.
@@ -376,6 +415,33 @@ def _one_sided(stiffness: float, penetration: float, damping: float, rate: float
     kink at an instant between samples.
     """
     return _toe_contact(stiffness, penetration, damping, rate, CONTACT_TOE_M)
+
+
+@compiled()
+def _hub_through_thorax(
+    overlap: float, rate: float, k_hub: float, c_hub: float, k_thorax: float, travel: float
+) -> tuple[float, float]:
+    """The hub's force on the chest and the sternum deflection it causes: the rib cage in series with the hub.
+
+    ``overlap`` is how far the chest surface (on the undeformed thorax) is
+    past the compressed bag at the hub. Up to the thorax's ``travel`` the
+    elastic force is that of the two springs in series, k_s = k_hub k_thorax
+    / (k_hub + k_thorax), and the sternum deflects by it over k_thorax;
+    beyond it the rib cage is against the spine and the hub alone deflects
+    (slope k_hub). The damping acts on the whole overlap. Both parts are
+    one-sided, with the toe of :func:`_one_sided`.
+
+    Returns
+    -------
+    (float, float)
+        Force [N] and the sternum's deflection from it, at most ``travel`` [m].
+    """
+    k_series = k_hub * k_thorax / (k_hub + k_thorax)
+    bottomed = travel * k_thorax / k_series  # the overlap at which the sternum has used its travel
+    force = _one_sided(k_series, overlap, c_hub, rate)
+    force += _one_sided(k_hub - k_series, overlap - bottomed, 0.0, rate)
+    deflection = min(min(_one_sided(k_series, overlap, 0.0, 0.0), force) / k_thorax, travel)  # what it carries
+    return force, deflection
 
 
 @compiled()
@@ -499,25 +565,31 @@ def evaluate(
     area_h = zone_area(pen_h, p[AH], p[SH])
     area_c = zone_area(pen_c, p[AC], p[SC])
     front_area = envelope_section(e, radius, half, depth)
-    volume = envelope_volume(e, radius, half, depth) - zone_volume(pen_h, p[AH], p[SH])
-    volume -= zone_volume(pen_c, p[AC], p[SC])
-    volume = max(volume, 1e-6)
-    volume_rate = front_area * ed - area_h * (ed + face_v) - area_c * (ed + chest_v)
+    free = envelope_volume(e, radius, half, depth) - zone_volume(pen_h, p[AH], p[SH])
+    free -= zone_volume(pen_c, p[AC], p[SC])
+    volume, share = squeezed_volume(free)
+    volume_rate = share * (front_area * ed - area_h * (ed + face_v) - area_c * (ed + chest_v))
     mass, energy = x[_M], x[_E]
     gamma, r_gas = p[GAM], p[RG]
     cv = r_gas / (gamma - 1.0)
     temp = energy / (mass * cv)
     pressure = (gamma - 1.0) * energy / volume
+    # A fabric bag cannot hold the gas below ambient: where the envelope would, it goes slack (the fabric
+    # leaves the face, chest and panel) and the gas fills what it takes at ambient pressure.
+    collapsed = pressure < p[PAMB]
+    if collapsed:
+        pressure = p[PAMB]
+        volume = (gamma - 1.0) * energy / pressure
     gauge = pressure - p[PAMB]
 
     # --- loads: the gauge pressure on each zone, the rim through the compressed bag
     strike = p[CSL] * max(ed, 0.0) / max(front_area, 1e-6)  # per unit zone area
-    bag_head = gauge * area_h
-    bag_chest = gauge * area_c
+    bag_head = gauge * area_h * share
+    bag_chest = gauge * area_c * share
     slap_head = strike * area_h
     slap_chest = strike * area_c
     wheel = _one_sided(p[KW], p[TC] - dist, p[CW], face_v)
-    wheel_chest = _one_sided(p[KW], p[TC] - chest_dist, p[CW], chest_v)
+    wheel_chest, hub_sternum = _hub_through_thorax(p[TC] - chest_dist, chest_v, p[KW], p[CW], p[KTH], p[TTR])
     head_force = bag_head + slap_head + wheel
     chest_force = bag_chest + slap_chest + wheel_chest
     q1 -= head_force + chest_force
@@ -527,7 +599,7 @@ def evaluate(
     # --- front panel: the pressure on the bag's section less the zones, tethers, folded pack
     tension = _toe_contact(p[KFAB], e - depth, p[CFAB], ed, p[CRIMP])
     stop = _one_sided(10.0 * p[KFAB], p[BS0] - e, p[CFAB], -ed)
-    panel_push = gauge * (front_area - area_h - area_c)
+    panel_push = gauge * (front_area - area_h - area_c) * share
     folds = p[CUF] * ed if e < depth else 0.0
     panel_acc = (panel_push - tension + stop - folds - slap_head - slap_chest) / p[PM]
     bag_power = panel_push * ed - bag_head * face_v - bag_chest * chest_v
@@ -538,6 +610,8 @@ def evaluate(
     vent_flow = p[VCD] * vent_area * flux
     leak_flow = p[LEAK] * fabric_share * flux
     out = vent_flow + leak_flow
+    if collapsed:  # at ambient, dV = (gamma - 1) dU / p_amb: the inflow's enthalpy less the work pushing the air
+        volume_rate = (gamma - 1.0) * (phi_in * cv * p[TIN] - out * cv * temp) / pressure
     energy_rate = gas_derivatives(energy, volume, volume_rate, phi_in, p[TIN], out, temp, p[TAMB], r_gas, gamma)
 
     # --- solve M q'' = Q - h (3 x 3, Cramer's rule)
@@ -592,7 +666,7 @@ def evaluate(
     moment_face = rf * sh * head_force
     condyle_moment = p[IH] * acc_h - moment_r - moment_face  # neck on head
     belt_ap = -belt * (ux * ct - uz * st)  # belt load pressing the sternum back
-    sternum = p[BST] * max(belt_ap, 0.0) + max(chest_force * ct, 0.0)
+    sternum = (p[BST] * max(belt_ap, 0.0) + max((bag_chest + slap_chest) * ct, 0.0)) / p[KTH] + hub_sternum * ct
 
     y[_O_HEAD_ACCEL] = av + head_acc_rel
     y[_O_CHEST_ACCEL] = av + chest_acc_rel
@@ -618,7 +692,7 @@ def evaluate(
     y[_O_CHEST_WHEEL_DISTANCE] = chest_dist
     y[_O_NECK_TENSION] = -(r_x * sh + r_z * ch)
     y[_O_NECK_CONDYLE_MOMENT] = -condyle_moment
-    y[_O_CHEST_DEFLECTION] = sternum / p[KTH]
+    y[_O_CHEST_DEFLECTION] = min(sternum, p[TTR])  # the rib cage stops at the spine
     y[_O_BAG_POWER] = bag_power
     y[_O_CHEST_V] = chest_v
     y[_O_BELT_PAYOUT] = x[_PAY]

@@ -140,3 +140,4 @@ class Param(IntEnum):
     K_RAMP = 80
     C_RAMP = 81
     CRIMP = 82
+    THORAX_TRAVEL = 83

@@ -45,16 +45,10 @@ def _belt_lengths(s: Scenario) -> tuple[float, float]:
     t0 = o.initial_torso_angle_rad
     cx = o.chest_belt_height_m * math.sin(t0) + o.chest_depth_m * math.cos(t0)
     cz = o.chest_belt_height_m * math.cos(t0) - o.chest_depth_m * math.sin(t0)
-    d_ring_x = b.d_ring_x_m - s.seat.track_offset_m  # on the B-pillar: the seat moves, it does not
+    d_ring_x = b.d_ring_x_m - s.track_position_m  # on the B-pillar: the seat moves, it does not
     shoulder = math.hypot(d_ring_x - cx, b.d_ring_z_m - cz) + math.hypot(b.buckle_x_m - cx, b.buckle_z_m - cz)
     lap = math.hypot(b.lap_anchor_x_m - b.pelvis_front_m, b.lap_anchor_z_m)
     return shoulder, lap
-
-
-def _chest_x0(s: Scenario) -> float:
-    o = s.occupant
-    t0 = o.initial_torso_angle_rad
-    return o.bag_chest_height_m * math.sin(t0) + o.chest_depth_m * math.cos(t0)
 
 
 def _pack_bag(p: FloatArray, s: Scenario) -> None:
@@ -80,12 +74,12 @@ def pack_parameters(s: Scenario) -> FloatArray:
     Derived here (never stored in the scenario): the seat friction force
     mu (m_p + m_t + m_h) g; the neck preload and the seat-back contact angle
     that make the initial posture a static equilibrium under gravity; the
-    webbing free lengths from the anchor geometry and slack; the wheel's
-    position from the face's initial position and l0, and at the chest zone
-    from the chest's.
+    webbing free lengths from the anchor geometry and slack; the car-fixed
+    parts (wheel, knee bolster, D-ring) in the occupant's frame, from where
+    its seat is on the track.
     """
     o, b, gas, w = s.occupant, s.belt, s.gas, s.wheel
-    shift = s.seat.track_offset_m  # the car-fixed parts come this much closer
+    shift = s.track_position_m  # the car-fixed parts come this much closer
     g = GRAVITY_MPS2
     p = np.zeros(len(Param))
     p[Param.M_PELVIS], p[Param.M_TORSO], p[Param.M_HEAD] = o.pelvis_mass_kg, o.torso_mass_kg, o.head_mass_kg
@@ -131,10 +125,11 @@ def pack_parameters(s: Scenario) -> FloatArray:
     p[Param.PELVIS_FRONT] = b.pelvis_front_m
     _pack_bag(p, s)
     p[Param.K_RAMP], p[Param.C_RAMP] = o.seat_ramp_stiffness_n_per_m, o.seat_ramp_damping_ns_per_m
-    p[Param.WHEEL_X] = o.initial_face_x_m + s.initial_head_wheel_distance_m
-    p[Param.WHEEL_X_CHEST] = _chest_x0(s) + w.initial_chest_distance_m - shift
+    p[Param.WHEEL_X] = w.rim_x_m - shift  # the car's wheel in the occupant's frame (origin: its H-point)
+    p[Param.WHEEL_X_CHEST] = w.hub_x_m - shift
     p[Param.BAG_CHEST_HEIGHT], p[Param.CONDYLE] = o.bag_chest_height_m, o.condyle_distance_m
     p[Param.K_THORAX], p[Param.BELT_STERNUM] = o.thorax_stiffness_n_per_m, o.belt_sternum_share
+    p[Param.THORAX_TRAVEL] = o.thorax_travel_m
     p[Param.K_WHEEL], p[Param.C_WHEEL] = w.stiffness_n_per_m, w.damping_ns_per_m
     p[Param.GRAVITY] = g
     p[Param.K_SEAT_PELVIS] = o.seat_pelvis_stiffness_n_per_m
@@ -211,6 +206,7 @@ class CrashModel:
             initial_head_wheel_distance_m=s.initial_head_wheel_distance_m,
             dummy=s.occupant.preset,
             bottomed_thickness_m=s.airbag.compressed_thickness_m,
+            thorax_travel_m=s.occupant.thorax_travel_m,
         )
 
     # -- inputs ---------------------------------------------------------

@@ -21,8 +21,9 @@ lambda_L is the sitting-height ratio (the seated upper body is what the
 driver model's geometry describes); lambda_m the whole-dummy mass ratio.
 Angles, friction coefficients and shares are kept. What belongs to the car
 (belt webbing, seat, knee bolster, wheel, airbag) is not scaled; the car's
-geometry is kept, so each preset sits with its H-point where the 50th's is at
-mid track: its face-wheel distance and knee gap follow from its own size
+geometry is kept, and each preset sits where its reach to the pedals puts
+it on the seat track (:func:`seated_track_offset`): its face-wheel and
+chest-hub distances follow from its own size and seat
 (:func:`with_occupant`).
 """
 
@@ -43,6 +44,7 @@ __all__ = [
     "length_scale",
     "occupant_preset",
     "scaled_occupant",
+    "seated_track_offset",
     "with_occupant",
 ]
 
@@ -146,6 +148,7 @@ _LENGTHS = (
     "chest_belt_height_m",
     "chest_depth_m",
     "condyle_distance_m",
+    "thorax_travel_m",
 )
 _INERTIAS = ("torso_inertia_kgm2", "head_inertia_kgm2")
 _LINEAR_STIFFNESS = ("thorax_stiffness_n_per_m", "knee_stiffness_n_per_m", "foot_brace_stiffness_n_per_m")
@@ -188,6 +191,7 @@ def scaled_occupant(key: str, reference: OccupantParams | None = None) -> Occupa
         "torso_mass_kg": torso,
         "head_mass_kg": head,
         "knee_gap_m": ref.knee_gap_m + FEMUR_50M_M * (1.0 - lam_l),
+        "seated_track_offset_m": ref.seated_track_offset_m + FEMUR_50M_M * (1.0 - lam_l),
     }
     scale = (
         [(f, lam_l) for f in _LENGTHS]
@@ -206,21 +210,35 @@ def length_scale(key: str) -> float:
     return occupant_preset(key).sitting_height_m / _REFERENCE.sitting_height_m
 
 
+def seated_track_offset(key: str, reference: OccupantParams | None = None) -> float:
+    """Where the dummy of preset ``key`` sits on the track, forward of mid [m]: its reach to the pedals.
+
+    The 50th male sits at mid track (FMVSS 208, S8.1.2). A driver moves the
+    seat until the feet reach the pedals, so a shorter thigh sits forward by
+    the difference of the thighs (``FEMUR_50M_M`` (1 - lambda_L)) and a
+    longer one rearward: every dummy keeps the 50th male's knee-to-bolster
+    gap. FMVSS 208 seats the 5th female fully forward (S16.2.10.3.1) for
+    that reason; on this car's track her reach puts her 46 mm forward of
+    mid. FMVSS 208 has no 95th male; his reach puts him 30 mm rearward.
+    """
+    ref = OccupantParams() if reference is None else reference
+    return ref.seated_track_offset_m + FEMUR_50M_M * (length_scale(ref.preset) - length_scale(key))
+
+
 def with_occupant(scenario: Scenario, key: str) -> Scenario:
     """``scenario`` with the occupant of preset ``key`` in the same car.
 
-    The H-point stays where the scenario's occupant has it at mid track, and
-    so do the wheel and the knee bolster: the face-wheel distance changes by
-    the difference of the two faces' positions, the knee gap by that of the
-    thighs (``FEMUR_50M_M`` times lambda_L). Belt, seat, airbag, pulse and
-    the other groups are kept.
+    The car stays as it is: the wheel, the knee bolster and the D-ring. The
+    dummy sits where its reach puts it (:func:`seated_track_offset`); the
+    knee gap at mid track changes by the difference of the thighs
+    (``FEMUR_50M_M`` times lambda_L), so at its seating position it is the
+    scenario's occupant's. Belt, seat travel, airbag, pulse and the other
+    groups are kept.
     """
     old = scenario.occupant
     new = _scaled_default(key)  # frozen: one per preset and process
-    distance = scenario.wheel.initial_distance_m + old.initial_face_x_m - new.initial_face_x_m
     knee_gap = old.knee_gap_m + FEMUR_50M_M * (length_scale(old.preset) - length_scale(key))
+    seated = old.seated_track_offset_m + FEMUR_50M_M * (length_scale(old.preset) - length_scale(key))
     return dataclasses.replace(
-        scenario,
-        occupant=dataclasses.replace(new, knee_gap_m=knee_gap),
-        wheel=dataclasses.replace(scenario.wheel, initial_distance_m=distance),
+        scenario, occupant=dataclasses.replace(new, knee_gap_m=knee_gap, seated_track_offset_m=seated)
     )

@@ -50,7 +50,10 @@ class OccupantParams:
     positive when the top of the body leans forward. ``preset`` names the
     dummy the occupant stands for: it chooses the injury limits, and
     :func:`active_airbag.crash.occupants.with_occupant` sets every other
-    field from it (the defaults are the Hybrid III 50th male's).
+    field from it (the defaults are the Hybrid III 50th male's). The dummy
+    sits ``seated_track_offset_m`` forward of mid track (the 50th male at
+    mid track, as FMVSS 208 seats him; see :mod:`.occupants` for the
+    others), and the seat's ``track_offset_m`` moves it from there.
     """
 
     preset: str = "hiii-50m"
@@ -78,8 +81,20 @@ class OccupantParams:
         low_open=True,
         doc="sternum load per deflection [N/m] (HIII 50th: 49 CFR 572.34, 5.5 kN at 68 mm)",
     )
+    thorax_travel_m: float = bounded(
+        0.10,
+        low=0.0,
+        low_open=True,
+        doc="sternum travel before the rib cage meets the spine box [m] (an assumption: 100 mm for the 50th male)",
+    )
     belt_sternum_share: float = bounded(
         0.6, high=1.0, doc="share of the shoulder belt's chest load on the sternum (the rest on the clavicle) [-]"
+    )
+    seated_track_offset_m: float = bounded(
+        0.0,
+        low=-0.2,
+        high=0.2,
+        doc="where this dummy sits on the seat track, forward of mid [m] (its reach to the pedals)",
     )
     initial_torso_angle_rad: float = bounded(-0.40, low=-1.2, high=0.8, doc="torso recline at t=0 [rad]")
     initial_head_angle_rad: float = bounded(0.10, low=-1.2, high=1.2, doc="neck axis angle at t=0 [rad]")
@@ -279,13 +294,14 @@ class AirbagParams:
 
 
 SEAT_POSITIONS = {"forward": 0.05, "mid": 0.0, "rear": -0.05}
-"""Named seat-track positions: travel forward of mid [m].
+"""Named seat-track positions: travel forward of the dummy's seating position [m].
 
-An assumption, not a measured track: +-50 mm about mid. Tracks travel about
-240 mm, but the model's knee bolster is fixed in x (no track incline that
-slides the knees under it): the 50th male has 90 mm between knees and
-bolster at mid (calibrated) and the 95th, with longer thighs, 60 mm, so
-neither could sit further forward.
+An assumption, not a measured track: +-50 mm about where each dummy sits
+(``mid`` is that position itself). Tracks travel about 240 mm, but the
+model's knee bolster is fixed in x (no track incline that slides the knees
+under it): every dummy, seated by its reach, has the 50th male's 90 mm
+between knees and bolster (calibrated), so none could sit much further
+forward.
 """
 
 
@@ -297,16 +313,20 @@ SEAT_TRACK_LIMIT_M = 0.2
 class SeatParams:
     """Seat-track position and belt use.
 
-    Moving the seat forward by ``track_offset_m`` moves the occupant, its
-    H-point and the seat-mounted belt anchors (buckle, lap anchor) with it:
-    the car-fixed parts come that much closer, so the face-wheel distance,
-    the knee-bolster gap and the D-ring's x (B-pillar) all shrink by it.
-    ``wheel.initial_distance_m`` and ``occupant.knee_gap_m`` are the mid-track
-    values. An unbelted occupant has no belt forces at all.
+    ``track_offset_m`` is the seat's travel forward of where the dummy is
+    seated (``occupant.seated_track_offset_m``: mid track for the 50th male).
+    Moving the seat forward moves the occupant, its H-point and the
+    seat-mounted belt anchors (buckle, lap anchor) with it: the car-fixed
+    parts (the steering wheel, the knee bolster, the D-ring on the B-pillar)
+    come that much closer. ``occupant.knee_gap_m`` is the mid-track value.
+    An unbelted occupant has no belt forces at all.
     """
 
     track_offset_m: float = bounded(
-        0.0, low=-SEAT_TRACK_LIMIT_M, high=SEAT_TRACK_LIMIT_M, doc="seat travel forward of mid [m]"
+        0.0,
+        low=-SEAT_TRACK_LIMIT_M,
+        high=SEAT_TRACK_LIMIT_M,
+        doc="seat travel forward of the dummy's seating position [m]",
     )
     belted: bool = True
 
@@ -324,21 +344,38 @@ class SeatParams:
 
 @dataclass(frozen=True, kw_only=True)
 class WheelParams:
-    """Steering wheel: the occupant's initial distances to it and the bottoming-out law.
+    """Steering wheel fixed to the car: the column's geometry and the bottoming-out law.
 
-    Distances are measured along the car's x axis from the rim plane (the
-    plane of the hub cover the bag deploys from). A zone closer to that plane
-    than the compressed bag's thickness loads the wheel through the fabric
-    with the one-sided contact law of ``stiffness_n_per_m`` and
-    ``damping_ns_per_m`` (a steering wheel rim and hub measured at about
-    1 kN/mm; the damping keeps the strike from ringing).
+    Positions are in the car frame, x forward of the seat's reference
+    point: the H-point of the 50th male seated at mid track (where every
+    occupant's H-point is at t = 0 when it sits there). The column rises
+    toward the driver at ``column_angle_rad`` above the horizontal, so the
+    wheel's plane leans forward at the top by the same angle from the
+    vertical; the rim's top is ``rim_radius_m`` up that plane from the wheel's
+    centre, and the hub (the module cover the bag deploys from) stands
+    ``hub_depth_m`` proud of the rim's plane along the column. The planar
+    model measures each zone's distance along the car's x axis: the face to
+    the plane through the rim's top, the upper chest to the hub. The
+    defaults give the thesis's l0 = 0.440 m face to rim and 0.300 m chest to
+    hub for the 50th male at mid track; every other occupant and seat
+    position meets the same wheel.
+
+    A zone closer to the rim or the hub than the compressed bag's thickness
+    loads the wheel through the fabric with the one-sided contact law of
+    ``stiffness_n_per_m`` and ``damping_ns_per_m`` (a steering wheel rim and
+    hub measured at about 1 kN/mm; the damping keeps the strike from
+    ringing); the chest does so through its own rib cage
+    (``occupant.thorax_stiffness_n_per_m`` in series, up to the thorax's
+    travel).
     """
 
-    initial_distance_m: float = bounded(
-        0.44, low=0.0, low_open=True, doc="head face to wheel rim at t=0 with the seat at mid track, l0 [m]"
+    centre_x_m: float = bounded(0.2815, low=0.0, low_open=True, doc="wheel centre forward of the seat reference [m]")
+    column_angle_rad: float = bounded(
+        0.4363, low=0.0, high=1.2, doc="steering column above the horizontal [rad] (25 deg)"
     )
-    initial_chest_distance_m: float = bounded(
-        0.30, low=0.0, low_open=True, doc="upper chest to wheel hub at t=0 with the seat at mid track [m]"
+    rim_radius_m: float = bounded(0.19, low=0.0, low_open=True, high=0.3, doc="rim radius [m] (380 mm wheel)")
+    hub_depth_m: float = bounded(
+        0.0568, low=0.0, high=0.2, doc="hub cover proud of the rim's plane, along the column [m]"
     )
     stiffness_n_per_m: float = bounded(
         1.0e6, low=0.0, low_open=True, doc="rim/hub through the compressed bag: stiffness [N/m]"
@@ -347,6 +384,16 @@ class WheelParams:
 
     def __post_init__(self) -> None:
         validate(self, "wheel")
+
+    @property
+    def rim_x_m(self) -> float:
+        """The rim's top, forward of the seat reference [m]."""
+        return self.centre_x_m + self.rim_radius_m * math.sin(self.column_angle_rad)
+
+    @property
+    def hub_x_m(self) -> float:
+        """The hub cover, forward of the seat reference [m]."""
+        return self.centre_x_m - self.hub_depth_m * math.cos(self.column_angle_rad)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from ..errors import ParameterError
@@ -70,19 +71,36 @@ class Scenario:
         if self.initial_head_wheel_distance_m <= 0.0:
             raise ParameterError(
                 f"seat.track_offset_m = {self.seat.track_offset_m!r}: must leave the face behind the wheel "
-                f"(less than wheel.initial_distance_m = {self.wheel.initial_distance_m!r} m)"
+                f"(less than {self.seat.track_offset_m + self.initial_head_wheel_distance_m:.4g} m)"
             )
-        if self.occupant.knee_gap_m - self.seat.track_offset_m < 0.0:
+        if self.occupant.knee_gap_m - self.track_position_m < 0.0:
             raise ParameterError(
                 f"seat.track_offset_m = {self.seat.track_offset_m!r}: puts the knees into the bolster "
-                f"(at most occupant.knee_gap_m = {self.occupant.knee_gap_m!r} m)"
+                f"(at most {self.occupant.knee_gap_m - self.occupant.seated_track_offset_m:.4g} m)"
             )
         self.fault.check_onset(self.simulation.end_time_s)
 
     @property
+    def track_position_m(self) -> float:
+        """The seat's position on its track, forward of mid: the dummy's seating position and the seat's travel [m].
+
+        The occupant's H-point is this far forward of the seat reference
+        (the frame of :class:`~.parameters.WheelParams`).
+        """
+        return self.occupant.seated_track_offset_m + self.seat.track_offset_m
+
+    @property
     def initial_head_wheel_distance_m(self) -> float:
-        """Face to wheel at t = 0, with the seat where it is [m]."""
-        return self.wheel.initial_distance_m - self.seat.track_offset_m
+        """Face to the rim's top at t = 0, along x, with the seat where it is [m]."""
+        return self.wheel.rim_x_m - self.track_position_m - self.occupant.initial_face_x_m
+
+    @property
+    def initial_chest_hub_distance_m(self) -> float:
+        """Upper chest to the hub at t = 0, along x, with the seat where it is [m]."""
+        o = self.occupant
+        t0 = o.initial_torso_angle_rad
+        chest_x = o.bag_chest_height_m * math.sin(t0) + o.chest_depth_m * math.cos(t0)
+        return self.wheel.hub_x_m - self.track_position_m - chest_x
 
     @property
     def key(self) -> str:

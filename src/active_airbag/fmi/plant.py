@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import copy
 import functools
+import math
 import os
 import re
 import shutil
@@ -156,7 +157,7 @@ REQUIRED_OUTPUTS = (
 PLANT_VALUES = (*PARAMETERS, "seed")
 """What a plant must say of itself (:class:`~active_airbag.plant.PlantInfo`, and the impact speed)."""
 
-_OPTIONAL = {"seed": 0.0, "bottomed_thickness_m": 0.0}
+_OPTIONAL = {"seed": 0.0, "bottomed_thickness_m": 0.0, "thorax_travel_m": math.nan}
 """Plant values an FMU need not have, and what they are then."""
 
 
@@ -274,6 +275,11 @@ def _plant_values(m: FmuMapping, variables: dict[str, Any], where: str) -> dict[
     return values
 
 
+def _known(value: float) -> float | None:
+    """``value``, or None for NaN (an optional plant value the FMU does not give)."""
+    return None if math.isnan(value) else value
+
+
 class FmuPlant:
     """A co-simulation FMU as a plant (see the module docstring).
 
@@ -348,6 +354,7 @@ class FmuPlant:
             ambient_pressure_pa=self.parameters["ambient_pressure_pa"],
             initial_head_wheel_distance_m=self.parameters["initial_head_wheel_distance_m"],
             bottomed_thickness_m=self.parameters["bottomed_thickness_m"],
+            thorax_travel_m=_known(self.parameters["thorax_travel_m"]),
         )
         self._original: InputSchedule | None = None
         if m.original_inputs is not None:

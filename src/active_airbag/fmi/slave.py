@@ -17,7 +17,9 @@ Variables (SI units, names as in :class:`~active_airbag.crash.layout.Output`):
   ``seed``, ``vent_reference_m2``, ``ambient_pressure_pa``,
   ``initial_head_wheel_distance_m``, ``impact_speed_mps``,
   ``bottomed_thickness_m`` (what a bottomed-out bag leaves in front of the
-  face; optional for an FMU of another tool, 0 when absent).
+  face; optional for an FMU of another tool, 0 when absent),
+  ``thorax_travel_m`` (the dummy's sternum travel, where a chest deflection
+  is flagged; optional, NaN or absent when the plant does not say).
 
 A step of the importer must be a whole number of control periods; outputs
 after a step are those at its end, evaluated with the inputs held over it
@@ -26,6 +28,7 @@ after a step are those at its end, evaluated with the inputs held over it
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -52,6 +55,7 @@ PARAMETERS = (
     "initial_head_wheel_distance_m",
     "impact_speed_mps",
     "bottomed_thickness_m",
+    "thorax_travel_m",
 )
 
 
@@ -73,6 +77,7 @@ class CrashModelSlave(Fmi2Slave):
         self.initial_head_wheel_distance_m = info.initial_head_wheel_distance_m
         self.impact_speed_mps = self.model.pulse.impact_speed_mps
         self.bottomed_thickness_m = info.bottomed_thickness_m
+        self.thorax_travel_m = math.nan if info.thorax_travel_m is None else info.thorax_travel_m
         self.inflator_kg_per_s = 0.0
         self.vent_area_m2 = 0.0
         self.outputs = np.zeros(len(Output))

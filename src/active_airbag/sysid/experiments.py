@@ -275,7 +275,33 @@ def _run_all(
     return thread_map(one, range(len(schedules)), workers=workers, progress=progress)
 
 
-def _check_points(model: Plant, design: StepDesign, channel: Channel) -> None:
+def contact_end(baseline: SimulationResult) -> float | None:
+    """When the baseline's head leaves the bag [s] (:func:`~active_airbag.evaluation.summarize`'s contact end).
+
+    None where the plant does not report the bag's force on the head, or the head never meets the bag.
+    """
+    from ..evaluation import summarize
+    from ..signals import Output
+
+    if not np.all(np.isfinite(baseline.output(Output.BAG_FORCE))):
+        return None
+    return summarize(baseline).contact_end_s
+
+
+def window_end(design: StepDesign, tau: float, channel: Channel, contact_end_s: float | None) -> float:
+    """End of the response window at ``tau`` [s]: the design's horizon, but never past the head's contact.
+
+    Once the head has left the bag in the baseline the bag is slack (a fabric bag does not pull): neither
+    input reaches the head any more, and a step's response there is the bag catching the head again or
+    not at all, which no linear model describes. A window that would run past that instant ends there.
+    """
+    horizon = design.horizon_for(tau, channel)
+    if contact_end_s is not None and tau < contact_end_s < horizon:
+        return contact_end_s
+    return horizon
+
+
+def _check_points(model: Plant, design: StepDesign, channel: Channel, contact_end_s: float | None) -> None:
     end = float(model.instants()[-1])
     dt = model.info.control_dt_s
     for tau in design.operating_points_s:
@@ -286,10 +312,12 @@ def _check_points(model: Plant, design: StepDesign, channel: Channel) -> None:
         horizon = design.horizon_for(tau, channel)
         if horizon > end:
             raise ParameterError(f"horizon {horizon * 1e3:g} ms at tau = {tau * 1e3:g} ms ends after the run")
-        samples = round((horizon - tau) / dt) + 1
+        window = window_end(design, tau, channel, contact_end_s)
+        samples = round((window - tau) / dt) + 1
         if samples < 21:
+            ended = "" if window == horizon else f" (the head leaves the bag at {window * 1e3:g} ms)"
             raise ParameterError(
-                f"horizon {horizon * 1e3:g} ms at tau = {tau * 1e3:g} ms gives {samples} samples; "
+                f"horizon {window * 1e3:g} ms at tau = {tau * 1e3:g} ms gives {samples} samples{ended}; "
                 "the Hankel realization needs at least 21 (2 x (order 8 + 2) + 1)"
             )
 
@@ -322,10 +350,11 @@ def _point_response(
     lost: dict[tuple[float, float], float],
     base: SimulationResult,
     steps: FloatArray,
+    contact_end_s: float | None,
 ) -> OperatingPointResponse:
     """The normalised, filtered step responses at ``tau`` [s] and their mean over the steps not clipped."""
     t, dt, a0 = base.time_s, base.dt_s, base.sensor_head_accel_mps2
-    horizon = design.horizon_for(tau, channel)
+    horizon = window_end(design, tau, channel, contact_end_s)
     k0 = round(tau / dt)
     k1 = round(horizon / dt) + 1
     rows = []
@@ -390,11 +419,15 @@ def run_step_experiments(
     Returns
     -------
     StepExperiments
-        Per operating point, the responses to each step normalised by it, their mean and spread.
+        Per operating point, the responses to each step normalised by it, their mean and spread; each
+        window ends at the design's horizon or where the baseline's head leaves the bag, whichever is
+        first (:func:`window_end`).
     """
     design = design or StepDesign()
-    _check_points(model, design, channel)
+    _check_points(model, design, channel, None)
     base = baseline if baseline is not None else model.simulate()
+    released = contact_end(base)
+    _check_points(model, design, channel, released)
     t = base.time_s
     phi0, vent0 = base.inflator_kg_per_s, base.vent_area_m2
     vent_ref = model.info.vent_reference_m2
@@ -425,7 +458,7 @@ def run_step_experiments(
     raw = {key: run.sensor_head_accel_mps2 for key, run in zip(keys, runs, strict=True)}
     steps = np.asarray(design.signed_steps())
     points = [
-        _point_response(float(tau), design, channel, raw, lost, base, np.asarray(steps))
+        _point_response(float(tau), design, channel, raw, lost, base, np.asarray(steps), released)
         for tau in design.operating_points_s
     ]
     return StepExperiments(
