@@ -133,3 +133,21 @@ def test_the_tuner_gives_up_bandwidth_for_stability_behind_a_slow_actuator():
     )
     assert all(m.stable for m in design.margins)
     assert design.mean_bandwidth_hz < 100.0
+
+
+def test_one_bandwidth_convention_for_the_margins_and_the_tuner(plants):
+    """The margins and the tuner's ranking read a loop's bandwidth alike, also where |L| never crosses 1."""
+    from active_airbag.controllers.loopshaping import FREQUENCIES_HZ, bandwidth_hz, loop_margins
+    from active_airbag.controllers.tuning import _bandwidth
+
+    base = LoopShapingController(gain=-0.03, integrator_hz=50.0)
+    for gain in (-0.03, -1e-7, -1e4):  # crosses, |L| < 1 throughout, |L| > 1 at the grid's top
+        c = base.with_gain(gain)
+        m = loop_margins(c.transfer_function(), plants[0])
+        response = c.frequency_response(FREQUENCIES_HZ) * np.squeeze(
+            control.frequency_response(plants[0], 2 * np.pi * FREQUENCIES_HZ).complex
+        )
+        assert m.bandwidth_hz == pytest.approx(_bandwidth(response), rel=1e-6)
+    tiny = loop_margins(base.with_gain(-1e-7).transfer_function(), plants[0])
+    assert not tiny.crosses_over and tiny.bandwidth_hz == 0.0
+    assert bandwidth_hz((), above_one_at_top=True) == math.inf and bandwidth_hz((3.0, 40.0), above_one_at_top=False) == 40.0

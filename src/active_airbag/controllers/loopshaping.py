@@ -28,6 +28,7 @@ __all__ = [
     "DesignCriteria",
     "LoopMargins",
     "LoopShapingController",
+    "bandwidth_hz",
     "loop_margins",
 ]
 
@@ -118,6 +119,9 @@ class LoopMargins:
         max |S| below the low-frequency limit (30 Hz) [dB].
     crossings_hz : tuple of float
         Every 0 dB crossing of |L| [Hz].
+    above_one_at_top : bool
+        Whether |L| > 1 at the grid's highest frequency (a loop without a
+        crossing then has |L| > 1 throughout).
     """
 
     stable: bool
@@ -126,11 +130,17 @@ class LoopMargins:
     sensitivity_peak_db: float
     s_max_below_low_db: float
     crossings_hz: tuple[float, ...]
+    above_one_at_top: bool = False
 
     @property
     def bandwidth_hz(self) -> float:
-        """The highest 0 dB crossing [Hz] (nan if |L| never crosses)."""
-        return max(self.crossings_hz) if self.crossings_hz else math.nan
+        """The loop's bandwidth (:func:`bandwidth_hz`) [Hz]."""
+        return bandwidth_hz(self.crossings_hz, above_one_at_top=self.above_one_at_top)
+
+    @property
+    def crosses_over(self) -> bool:
+        """Whether |L| crosses 1 on the grid (its bandwidth is finite and positive)."""
+        return bool(self.crossings_hz)
 
     def unmet(self, criteria: DesignCriteria) -> list[str]:
         """Names of the criteria this loop misses."""
@@ -149,6 +159,30 @@ class LoopMargins:
                 f"{criteria.max_low_frequency_sensitivity_db:g}"
             )
         return out
+
+
+def bandwidth_hz(crossings_hz: tuple[float, ...], *, above_one_at_top: bool) -> float:
+    """A loop's bandwidth: its highest 0 dB crossing [Hz].
+
+    The one convention for every loop of the toolkit: a loop whose |L| never
+    crosses 1 on the grid has bandwidth 0 where |L| < 1 throughout (it does
+    nothing) and inf where |L| > 1 throughout (beyond the grid).
+
+    Parameters
+    ----------
+    crossings_hz : tuple of float
+        The 0 dB crossings of |L| on the grid [Hz].
+    above_one_at_top : bool
+        Whether |L| > 1 at the grid's highest frequency.
+
+    Returns
+    -------
+    float
+        The bandwidth [Hz].
+    """
+    if crossings_hz:
+        return max(crossings_hz)
+    return math.inf if above_one_at_top else 0.0
 
 
 def _crossings(f: NDArray[np.float64], mag: NDArray[np.float64]) -> tuple[float, ...]:
@@ -205,6 +239,7 @@ def _margins(
         sensitivity_peak_db=float(np.max(s_db)),
         s_max_below_low_db=float(np.max(s_db[low])),
         crossings_hz=_crossings(frequencies_hz, np.abs(lj)),
+        above_one_at_top=bool(np.abs(lj[-1]) > 1.0),
     )
 
 

@@ -26,6 +26,7 @@ from .loopshaping import (
     LoopMargins,
     LoopShapingController,
     _crossings,
+    bandwidth_hz,
     loop_margins,
 )
 from .sampled import sampled_loop_margins, sampled_plant_response
@@ -56,12 +57,9 @@ def _plant_responses(plants: Sequence[control.StateSpace]) -> list[np.ndarray]:
 
 
 def _bandwidth(loop: np.ndarray) -> float:
-    """Highest 0 dB crossing of a loop's response on the grid [Hz]; 0 if |L| < 1 throughout, inf if > 1."""
+    """:func:`~.loopshaping.bandwidth_hz` of a loop's response on the grid [Hz]."""
     mag = np.abs(loop)
-    cross = _crossings(FREQUENCIES_HZ, mag)
-    if cross:
-        return max(cross)
-    return math.inf if mag[-1] > 1.0 else 0.0
+    return bandwidth_hz(_crossings(FREQUENCIES_HZ, mag), above_one_at_top=bool(mag[-1] > 1.0))
 
 
 def _mean_bandwidth(structure: LoopShapingController, responses: Sequence[np.ndarray], gain: float) -> float:
@@ -170,8 +168,9 @@ class ControllerDesign:
 
     @property
     def mean_bandwidth_hz(self) -> float:
-        """Mean of the models' highest 0 dB crossings [Hz]."""
-        return float(np.nanmean([m.bandwidth_hz for m in self.margins]))
+        """Mean bandwidth of the models' loops that cross over [Hz] (nan if none does)."""
+        crossing = [m.bandwidth_hz for m in self.margins if m.crosses_over]
+        return float(np.mean(crossing)) if crossing else math.nan
 
     def to_json(self) -> dict[str, object]:
         """The ``airbag design --json`` entry of one input."""
@@ -255,7 +254,7 @@ def _violation(design: ControllerDesign) -> tuple[int, float]:
         total += max(0.0, m.sensitivity_peak_db - crit.max_sensitivity_db)
         total += max(0.0, m.s_max_below_low_db - crit.max_low_frequency_sensitivity_db)
         total += 0.0 if m.stable else 100.0
-        total += NO_CROSSOVER_PENALTY if not math.isfinite(m.bandwidth_hz) else 0.0
+        total += 0.0 if m.crosses_over else NO_CROSSOVER_PENALTY
     return len(design.unmet), total
 
 
