@@ -150,4 +150,5 @@ def test_one_bandwidth_convention_for_the_margins_and_the_tuner(plants):
         assert m.bandwidth_hz == pytest.approx(_bandwidth(response), rel=1e-6)
     tiny = loop_margins(base.with_gain(-1e-7).transfer_function(), plants[0])
     assert not tiny.crosses_over and tiny.bandwidth_hz == 0.0
-    assert bandwidth_hz((), above_one_at_top=True) == math.inf and bandwidth_hz((3.0, 40.0), above_one_at_top=False) == 40.0
+    assert bandwidth_hz((), above_one_at_top=True) == math.inf
+    assert bandwidth_hz((3.0, 40.0), above_one_at_top=False) == 40.0
