@@ -286,3 +286,30 @@ def test_the_shipped_estimated_feedback_study_runs_on_the_estimate():
         assert est["feedback"] == "estimated" and head["feedback"] == "head"
         assert abs(est["hic36"] / head["hic36"] - 1.0) < 0.15 and not est["wheel_contact"]
         assert 0.0 < est["estimate_error_rms_mps2"] < 0.5 * 9.81 and est["detected"] is False
+
+
+@pytest.mark.parametrize(
+    ("body", "expect"),
+    [
+        ('[axes]\n"airbag.depth_m" = {start = 0.32, stop = 0.40, num = 1000000000000}\n', "num = 1000000000000"),
+        ('[axes]\n"airbag.depth_m" = {start = 0.32, stop = 0.40, step = 1e-15}\n', "step = 1e-15 gives 8e+13"),
+        ("[sample]\nn = 1000000000\n[sample.ranges]\nimpact_speed_kmh = [32, 64]\n", "[sample] n = 1000000000"),
+        (
+            '[axes]\n"airbag.depth_m" = {start = 0.32, stop = 0.40, num = 100000}\n'
+            '"inputs.vent_area_m2" = {start = 1e-3, stop = 3e-3, num = 100000}\n',
+            "10000000000 runs: at most 10000000",
+        ),
+    ],
+)
+def test_sizes_are_checked_before_anything_is_made(tmp_path, capsys, body, expect):
+    """A grid, a sample or a study too large is refused from its counts, in one line, before any point exists."""
+    from active_airbag.cli import main
+
+    started = time.perf_counter()
+    with pytest.raises(ScenarioError) as err:
+        load_study(_study(tmp_path, body))
+    assert expect in str(err.value) and "\n" not in str(err.value)
+    assert main(["sweep", str(_study(tmp_path, body, "s2.toml")), "--out", str(tmp_path / "o")]) == 2
+    line = capsys.readouterr().err.strip()
+    assert line.startswith("airbag: error: ") and expect in line and "\n" not in line
+    assert time.perf_counter() - started < 10.0 and not (tmp_path / "o").exists()

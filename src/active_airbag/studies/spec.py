@@ -76,6 +76,9 @@ from ..textfiles import read_toml
 __all__ = [
     "CRASH_MODES",
     "FMU_AXIS_PREFIX",
+    "MAX_AXIS_POINTS",
+    "MAX_RUNS",
+    "MAX_SAMPLES",
     "REFERENCES",
     "STRATEGIES",
     "Axis",
@@ -119,6 +122,11 @@ _TOP_KEYS = (
 FMU_AXIS_PREFIX = "fmu."
 """Axes of an FMU study: ``fmu.<the FMU's parameter>``."""
 MAX_RUNS = 10_000_000
+"""The most runs one study may hold (its points, counted before any is made, times its strategies)."""
+MAX_AXIS_POINTS = 100_000
+"""The most values one axis may have, a range's ``num`` or the points its ``step`` gives (checked before they are made)."""
+MAX_SAMPLES = 100_000
+"""The most points ``[sample] n`` may ask for (checked before they are drawn)."""
 
 
 @dataclass(frozen=True)
@@ -320,13 +328,19 @@ def _range_values(name: str, table: dict[str, Any]) -> tuple[float, ...]:
     start, stop = (_check_value(name, table[k], where) for k in ("start", "stop"))
     if "num" in table:
         num = table["num"]
-        if isinstance(num, bool) or not isinstance(num, int) or num < 1:
-            raise ScenarioError(f"{where} num = {num!r}: must be an integer >= 1")
+        if isinstance(num, bool) or not isinstance(num, int) or not 1 <= num <= MAX_AXIS_POINTS:
+            raise ScenarioError(f"{where} num = {num!r}: must be an integer in [1, {MAX_AXIS_POINTS}]")
         return tuple(float(v) for v in np.linspace(start, stop, num))
     step = _check_value(name, table["step"], where)
     if step == 0 or (stop - start) / step < 0:
         raise ScenarioError(f"{where}: step = {step!r} does not go from {start!r} to {stop!r}")
-    count = math.floor((stop - start) / step + 1e-9) + 1
+    points = (stop - start) / step + 1e-9
+    if not math.isfinite(points) or points >= MAX_AXIS_POINTS:
+        raise ScenarioError(
+            f"{where}: step = {step!r} gives {points:.3g} points from {start!r} to {stop!r}; "
+            f"at most {MAX_AXIS_POINTS} (a larger step)"
+        )
+    count = math.floor(points) + 1
     return tuple(float(start + i * step) for i in range(count))
 
 
@@ -354,9 +368,10 @@ def _samples(base: Scenario | None, table: Any) -> tuple[dict[str, float], ...]:
     if not isinstance(table, dict) or set(table) - {"n", "seed", "ranges"} or "ranges" not in table:
         raise ScenarioError("study file: [sample] has n, seed and a table [sample.ranges]")
     n, seed = table.get("n", 100), table.get("seed", 0)
-    for key, value in (("n", n), ("seed", seed)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < (1 if key == "n" else 0):
-            raise ScenarioError(f"[sample] {key} = {value!r}: must be an integer >= {1 if key == 'n' else 0}")
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_SAMPLES:
+        raise ScenarioError(f"[sample] n = {n!r}: must be an integer in [1, {MAX_SAMPLES}]")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ScenarioError(f"[sample] seed = {seed!r}: must be an integer >= 0")
     ranges = table["ranges"]
     if not isinstance(ranges, dict) or not ranges:
         raise ScenarioError("[sample.ranges]: must name at least one axis = [low, high]")
