@@ -124,7 +124,7 @@ FMU_AXIS_PREFIX = "fmu."
 MAX_RUNS = 10_000_000
 """The most runs one study may hold (its points, counted before any is made, times its strategies)."""
 MAX_AXIS_POINTS = 100_000
-"""The most values one axis may have, a range's ``num`` or the points its ``step`` gives (checked before they are made)."""
+"""The most values one axis may have: a range's ``num``, or the points its ``step`` gives (checked first)."""
 MAX_SAMPLES = 100_000
 """The most points ``[sample] n`` may ask for (checked before they are drawn)."""
 
