@@ -313,3 +313,44 @@ def test_sizes_are_checked_before_anything_is_made(tmp_path, capsys, body, expec
     line = capsys.readouterr().err.strip()
     assert line.startswith("airbag: error: ") and expect in line and "\n" not in line
     assert time.perf_counter() - started < 10.0 and not (tmp_path / "o").exists()
+
+
+def test_a_users_files_of_a_studys_names_are_never_replaced(tmp_path, capsys):
+    """study.json and envelope.html are replaced only where the folder's manifest says the toolkit wrote them."""
+    from active_airbag.cli import main
+
+    study = _study(tmp_path, "[axes]\nimpact_speed_kmh = [40, 56]\n")
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "study.json").write_text("the user's own")
+    assert main(["sweep", str(study), "--out", str(mine), "--workers", "0"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "study.json" in err and "not written by this toolkit" in err
+    assert (mine / "study.json").read_text() == "the user's own" and not (mine / "results.parquet").exists()
+
+    out = tmp_path / "o"
+    assert main(["sweep", str(study), "--out", str(out), "--workers", "0"]) == 0
+    assert main(["sweep-report", str(out)]) == 0
+    assert main(["sweep-report", str(out)]) == 0  # its own report: replaced
+    (out / "envelope.html").write_text("edited by hand")
+    capsys.readouterr()
+    assert main(["sweep-report", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "envelope.html" in err
+    assert (out / "envelope.html").read_text() == "edited by hand"
+    assert main(["sweep", str(study), "--out", str(out), "--resume", "--workers", "0"]) == 2  # refused before runs
+    assert (out / "envelope.html").read_text() == "edited by hand"
+
+
+def test_nothing_is_written_through_a_linked_folder(tmp_path, capsys, monkeypatch):
+    from active_airbag.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "elsewhere").mkdir()
+    (tmp_path / "linkdir").symlink_to(tmp_path / "elsewhere")
+    study = _study(tmp_path, "[axes]\nimpact_speed_kmh = [40]\n")
+    assert main(["sweep", str(study.name), "--out", "linkdir/o", "--workers", "0"]) == 2
+    assert main(["export-fmu", "linkdir/new.fmu"]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 2 and all("'linkdir' is a symbolic link" in line for line in lines)
+    assert list((tmp_path / "elsewhere").iterdir()) == []

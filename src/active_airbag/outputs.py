@@ -14,8 +14,14 @@ The rules, the same for every command that writes files (``reproduce``,
   ``force`` the outputs are written beside them. Nothing is ever deleted but
   the toolkit's own staging folders.
 * **No writing through links.** The folder itself may not be a symbolic
-  link, and a link in it is foreign: it is replaced (the link, never its
-  target) only when named in ``replace_foreign``.
+  link, nor any folder the path names on its way there (below the working
+  directory: ``linkdir/out`` with ``linkdir`` a link is refused), and a link
+  in it is foreign: it is replaced (the link, never its target) only when
+  named in ``replace_foreign``.
+* **One file in a folder of the toolkit's** (a study's ``study.json``, its
+  ``envelope.html``): :func:`write_owned` replaces it only where the
+  folder's manifest lists it with its present checksum, and records the new
+  one; a file of that name the toolkit did not write is refused.
 * **Staging, then atomic renames.** Every output is first written into a
   staging folder inside the target (``.airbag-staging-*``, same file
   system), then renamed into place one by one, in the order written, so an
@@ -47,7 +53,17 @@ from types import TracebackType
 
 from .errors import InputFileError
 
-__all__ = ["MANIFEST", "STAGING_PREFIX", "OutputFolder", "file_digest", "write_file"]
+__all__ = [
+    "MANIFEST",
+    "STAGING_PREFIX",
+    "OutputFolder",
+    "check_writable",
+    "file_digest",
+    "linked_folder",
+    "owned_or_absent",
+    "write_file",
+    "write_owned",
+]
 
 MANIFEST = ".airbag-manifest.json"
 """The manifest of what the toolkit wrote into a folder (names and SHA-256)."""
@@ -283,6 +299,32 @@ def _entries(path: Path, names: Iterable[str]) -> list[tuple[str, Path]]:
     return out
 
 
+def check_writable(path: str | Path, *, overwrite: bool, option: str = "file") -> Path:
+    """What :func:`write_file` checks before it writes, for a caller to check before its work.
+
+    Raises
+    ------
+    InputFileError
+        As :func:`write_file`.
+    """
+    p = Path(path)
+    where = f"{option} {str(path)!r}"
+    if not str(path):
+        raise InputFileError(f"{option} '': must name a file")
+    if p.is_symlink():
+        raise InputFileError(f"{where} is a symbolic link; nothing is written through links")
+    link = linked_folder(p)
+    if link is not None:
+        raise InputFileError(f"{where}: folder {str(link)!r} is a symbolic link; nothing is written through links")
+    if p.is_dir():
+        raise InputFileError(f"{where} is a folder")
+    if p.exists() and not overwrite:
+        raise InputFileError(f"{where} exists; pass --force to replace it")
+    if not p.parent.is_dir():
+        raise InputFileError(f"{where}: folder {str(p.parent)!r} does not exist")
+    return p
+
+
 def write_file(path: str | Path, data: bytes, *, overwrite: bool, option: str = "file") -> Path:
     """Write one file the user named, atomically, never through a link.
 
@@ -303,19 +345,9 @@ def write_file(path: str | Path, data: bytes, *, overwrite: bool, option: str = 
         The path is empty, a folder or a link, its folder is missing or not
         writable, or the file exists and ``overwrite`` is false.
     """
-    p = Path(path)
+    p = check_writable(path, overwrite=overwrite, option=option)
     where = f"{option} {str(path)!r}"
-    if not str(path):
-        raise InputFileError(f"{option} '': must name a file")
-    if p.is_symlink():
-        raise InputFileError(f"{where} is a symbolic link; nothing is written through links")
-    if p.is_dir():
-        raise InputFileError(f"{where} is a folder")
-    if p.exists() and not overwrite:
-        raise InputFileError(f"{where} exists; pass --force to replace it")
     parent = p.parent
-    if not parent.is_dir():
-        raise InputFileError(f"{where}: folder {str(parent)!r} does not exist")
     try:
         fd, tmp = tempfile.mkstemp(prefix=".airbag-", dir=parent)
     except OSError as exc:
@@ -329,3 +361,77 @@ def write_file(path: str | Path, data: bytes, *, overwrite: bool, option: str = 
         Path(tmp).unlink(missing_ok=True)
         raise
     return p
+
+
+def linked_folder(path: str | Path) -> Path | None:
+    """The first folder on the way to ``path`` that is a symbolic link, or None.
+
+    Every folder the path names is checked, up to (not including) the
+    working directory or one of its parents: ``linkdir/out/x`` is refused when
+    ``linkdir`` or ``linkdir/out`` is a link, while the folders above the
+    working directory are the system's.
+    """
+    p = Path(path)
+    cwd = Path.cwd()
+    for parent in p.parents:
+        if str(parent) in ("", ".") or parent == Path(parent.anchor):
+            continue
+        absolute = parent if parent.is_absolute() else cwd / parent
+        if absolute == cwd or absolute in cwd.parents:
+            break
+        if parent.is_symlink():
+            return parent
+    return None
+
+
+def owned_or_absent(folder: Path, name: str, *, option: str) -> None:
+    """Refuse, in one line, a file ``folder/name`` that is there and not the toolkit's (:func:`write_owned`)."""
+    path = folder / name
+    if path.is_symlink():
+        raise InputFileError(f"{option} {str(path)!r} is a symbolic link; nothing is written through links")
+    if not path.exists():
+        return
+    if not path.is_file():
+        raise InputFileError(f"{option} {str(path)!r} is not a file")
+    if file_digest(path) not in _read_manifest(folder).get(name, []):
+        raise InputFileError(
+            f"{option} {str(path)!r} was not written by this toolkit (or changed since); it is never replaced "
+            "(move it away or choose another folder)"
+        )
+
+
+def write_owned(folder: str | Path, name: str, data: bytes, *, option: str) -> Path:
+    """Write ``folder/name``, replacing only the toolkit's own file of that name, and record it in the manifest.
+
+    Parameters
+    ----------
+    folder : str or Path
+        An existing folder (not a link).
+    name : str
+        The file's name in it.
+    data : bytes
+        Its content.
+    option : str
+        How messages name the file.
+
+    Returns
+    -------
+    Path
+        The file.
+
+    Raises
+    ------
+    InputFileError
+        A file of that name is there that the toolkit did not write (or that changed since), or it cannot be
+        written (:func:`write_file`).
+    """
+    f = Path(folder)
+    owned_or_absent(f, name, option=option)
+    path = write_file(f / name, data, overwrite=True, option=option)
+    files = _read_manifest(f)
+    files[name] = [hashlib.sha256(data).hexdigest()]
+    manifest = json.dumps({"files": files}, indent=1, sort_keys=True).encode("utf-8")
+    if (f / MANIFEST).is_symlink():
+        raise InputFileError(f"{option}: {str(f / MANIFEST)!r} is a symbolic link; nothing is written through links")
+    write_file(f / MANIFEST, manifest, overwrite=True, option="manifest")
+    return path

@@ -11,7 +11,7 @@ import numpy as np
 from ..crash.pulse import Ev5Pulse, IsoMmePulse, TabulatedPulse
 from ..crash.scenario import Scenario
 from ..errors import InputFileError
-from ..outputs import write_file
+from ..outputs import check_writable, write_file
 from ..scenarios import scenario_to_toml
 from .slave import SCENARIO_FILE
 
@@ -57,6 +57,7 @@ def export_fmu(scenario: Scenario, path: str | Path, *, overwrite: bool = False)
     target = Path(path)
     if target.suffix.lower() != ".fmu":
         raise InputFileError(f"FMU file {str(path)!r}: must end in .fmu")
+    check_writable(target, overwrite=overwrite, option="FMU file")  # before the build
     with tempfile.TemporaryDirectory(prefix="airbag-fmu-") as tmp:
         folder = Path(tmp)
         script = folder / f"{MODEL_IDENTIFIER}.py"

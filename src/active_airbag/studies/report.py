@@ -26,7 +26,7 @@ import numpy as np
 from ..crash.occupants import OCCUPANTS
 from ..crash.parameters import SEAT_POSITIONS
 from ..errors import InputFileError
-from ..outputs import write_file
+from ..outputs import owned_or_absent, write_owned
 from .store import REPORT, STUDY_JSON, read_results
 
 __all__ = ["write_envelope_report"]
@@ -260,11 +260,10 @@ def render_envelope(rows: list[dict[str, Any]], study: dict[str, Any]) -> str:
 def write_envelope_report(folder: str | Path) -> Path:
     """Draw ``folder``'s study into ``folder/envelope.html`` (replacing an earlier one)."""
     p = Path(folder)
+    owned_or_absent(p, REPORT, option="envelope report")  # refused before any work
     rows = read_results(p).to_pylist()
     try:
         study = json.loads((p / STUDY_JSON).read_text(encoding="utf-8"))
     except (OSError, ValueError):
         raise InputFileError(f"{str(p / STUDY_JSON)!r} is missing or not JSON; rerun airbag sweep") from None
-    return write_file(
-        p / REPORT, render_envelope(rows, study).encode("utf-8"), overwrite=True, option="envelope report"
-    )
+    return write_owned(p, REPORT, render_envelope(rows, study).encode("utf-8"), option="envelope report")

@@ -6,7 +6,8 @@ Dask read as one table. Each finished batch becomes one part, written to a
 temporary name and renamed into place, so a study that is stopped keeps
 every part it finished and never a half-written one. Nothing is written
 through a link, and a folder that holds anything but a study's files is
-refused.
+refused; ``study.json`` and ``envelope.html`` are replaced only where the
+folder's manifest says the toolkit wrote them (:func:`~active_airbag.outputs.write_owned`).
 """
 
 from __future__ import annotations
@@ -18,14 +19,14 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputFileError
-from ..outputs import write_file
+from ..outputs import MANIFEST, linked_folder, owned_or_absent, write_file, write_owned
 
 __all__ = ["StudyStore"]
 
 RESULTS = "results.parquet"
 STUDY_JSON = "study.json"
 REPORT = "envelope.html"
-_OURS = {RESULTS, STUDY_JSON, REPORT}
+_OURS = {RESULTS, STUDY_JSON, REPORT, MANIFEST}
 
 
 class StudyStore:
@@ -47,6 +48,9 @@ class StudyStore:
         where = f"--out {str(folder)!r}"
         if self.folder.is_symlink():
             raise InputFileError(f"{where} is a symbolic link; nothing is written through links")
+        link = linked_folder(self.folder / STUDY_JSON)
+        if link is not None:
+            raise InputFileError(f"{where}: folder {str(link)!r} is a symbolic link; nothing is written through links")
         if self.folder.exists() and not self.folder.is_dir():
             raise InputFileError(f"{where} is a file, not a folder")
         if self.folder.is_dir():
@@ -55,6 +59,8 @@ class StudyStore:
                 raise InputFileError(
                     f"{where} holds files that are not a study's ({', '.join(foreign[:3])}); use another folder"
                 )
+            for name in (STUDY_JSON, REPORT):  # a file of a study's name the toolkit did not write: refused now
+                owned_or_absent(self.folder, name, option=where + ":")
         self.parts = self.folder / RESULTS
         if self.parts.is_symlink() or (self.parts.exists() and not self.parts.is_dir()):
             raise InputFileError(f"{where}: {RESULTS} is not a folder of parts; nothing is written through links")
@@ -109,10 +115,10 @@ class StudyStore:
         return data if isinstance(data, dict) else None
 
     def write_summary(self, summary: dict[str, Any]) -> Path:
-        """``study.json`` (replaced at each call)."""
+        """``study.json`` (the toolkit's own replaced at each call; the user's never)."""
         self._ensure()
         text = json.dumps(summary, indent=2, default=str) + "\n"
-        return write_file(self.folder / STUDY_JSON, text.encode("utf-8"), overwrite=True, option="study.json")
+        return write_owned(self.folder, STUDY_JSON, text.encode("utf-8"), option="study.json")
 
 
 def read_results(folder: str | Path) -> Any:
