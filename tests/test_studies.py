@@ -354,3 +354,35 @@ def test_nothing_is_written_through_a_linked_folder(tmp_path, capsys, monkeypatc
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 2 and all("'linkdir' is a symbolic link" in line for line in lines)
     assert list((tmp_path / "elsewhere").iterdir()) == []
+
+
+@pytest.mark.parametrize("damage", ["garbage", "truncated", "foreign", "copied"])
+def test_a_damaged_foreign_or_copied_part_is_named_on_resume_and_in_the_report(tmp_path, capsys, damage):
+    """Every part is read and checked: the report never counts a run twice, and nothing ends in a traceback."""
+    import shutil
+
+    import pyarrow as pa
+
+    from active_airbag.cli import main
+
+    study = _study(tmp_path, "batch_size = 1\n[axes]\nimpact_speed_kmh = [40, 56]\n")
+    out = tmp_path / "o"
+    assert main(["sweep", str(study), "--out", str(out), "--workers", "0"]) == 0
+    parts = sorted((out / "results.parquet").glob("part-*.parquet"))
+    assert len(parts) == 2
+    extra = out / "results.parquet" / "part-extra.parquet"
+    if damage == "garbage":
+        extra.write_bytes(b"not parquet at all")
+    elif damage == "truncated":
+        extra.write_bytes(parts[0].read_bytes()[:200])
+    elif damage == "foreign":
+        pq.write_table(pa.table({"x": [1, 2]}), extra)
+    else:
+        shutil.copy(parts[0], extra)
+    capsys.readouterr()
+    assert main(["sweep-report", str(out)]) == 2
+    assert main(["sweep", str(study), "--out", str(out), "--resume", "--workers", "0"]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 2 and all(line.startswith("airbag: error: part ") for line in lines), lines
+    assert all("part-extra.parquet" in line or damage == "copied" for line in lines)
+    assert not (out / "envelope.html").exists()

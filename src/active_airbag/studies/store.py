@@ -78,14 +78,9 @@ class StudyStore:
             raise InputFileError(f"{self._where} cannot be created ({exc.strerror})") from None
 
     def _keys(self, parts: list[Path]) -> set[str]:
-        import pyarrow.parquet as pq
-
         keys: set[str] = set()
-        for part in parts:
-            try:
-                keys.update(pq.read_table(part, columns=["run_key"]).column("run_key").to_pylist())
-            except Exception as exc:  # pyarrow raises several kinds for a damaged file
-                raise InputFileError(f"part {str(part)!r} cannot be read ({exc}); remove it to resume") from None
+        for _part, table in _read_parts(parts, self.schema.names, "to resume"):
+            keys.update(table.column("run_key").to_pylist())
         return keys
 
     def write(self, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -121,11 +116,46 @@ class StudyStore:
         return write_owned(self.folder, STUDY_JSON, text.encode("utf-8"), option="study.json")
 
 
-def read_results(folder: str | Path) -> Any:
-    """The study's rows as one pyarrow Table."""
+def _read_parts(parts: list[Path], columns: list[str] | None, remedy: str) -> list[tuple[Path, Any]]:
+    """Each part as a table, checked: readable, with a study's columns, and no run in two parts.
+
+    A damaged or foreign part, or one that repeats another's runs (a copied part), is named in one line.
+    """
     import pyarrow.parquet as pq
+
+    out = []
+    seen: dict[str, Path] = {}
+    for part in parts:
+        try:
+            table = pq.read_table(part)
+        except Exception as exc:  # pyarrow raises several kinds for a damaged file
+            reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise InputFileError(f"part {str(part)!r} cannot be read ({reason}); remove it {remedy}") from None
+        missing = [c for c in (columns or ["run_key", "status"]) if c not in table.column_names]
+        if missing:
+            raise InputFileError(
+                f"part {str(part)!r} is not a part of this study (no {', '.join(missing[:3])}); remove it {remedy}"
+            )
+        for key in table.column("run_key").to_pylist():
+            if key in seen:
+                raise InputFileError(
+                    f"part {str(part)!r} repeats run {key!r} of part {seen[key].name!r} (a copied part?); "
+                    f"remove one {remedy}"
+                )
+            seen[key] = part
+        out.append((part, table))
+    return out
+
+
+def read_results(folder: str | Path) -> Any:
+    """The study's rows as one pyarrow Table (every part checked: readable, a study's, no run twice)."""
+    import pyarrow as pa
 
     parts = Path(folder) / RESULTS
     if not parts.is_dir() or not any(parts.glob("part-*.parquet")):
         raise InputFileError(f"{str(folder)!r} holds no study results ({RESULTS}/part-*.parquet)")
-    return pq.read_table(parts)
+    tables = [t for _, t in _read_parts(sorted(parts.glob("part-*.parquet")), None, "to read the study")]
+    try:
+        return pa.concat_tables(tables, promote_options="default")
+    except (pa.ArrowInvalid, pa.ArrowTypeError) as exc:
+        raise InputFileError(f"{str(parts)!r}: its parts do not share one schema ({exc}); rerun the study") from None
