@@ -386,3 +386,31 @@ def test_a_damaged_foreign_or_copied_part_is_named_on_resume_and_in_the_report(t
     assert len(lines) == 2 and all(line.startswith("airbag: error: part ") for line in lines), lines
     assert all("part-extra.parquet" in line or damage == "copied" for line in lines)
     assert not (out / "envelope.html").exists()
+
+
+@pytest.mark.parametrize(
+    ("axes", "expect"),
+    [
+        ("impact_speed_kmh = [40, -40]", "impact_speed_kmh = -40.0: pulse.impact_speed_mps = -11.1"),
+        ('"airbag.radius_m" = [0.24, 0.0]', "[axes] airbag.radius_m = 0.0: must be a finite number in (0, inf)"),
+        ('"inputs.inflator_stage2_share" = [0.2, 2.0]', "inflator_stage2_share = 2.0: must be a finite number"),
+        ('fault = [{kind = "sensor_bias", magnitude = 10.0, onset_s = 0.4}]', "fault.onset_s = 0.4: must be inside"),
+    ],
+)
+def test_a_value_no_point_can_take_is_refused_before_the_study(tmp_path, capsys, axes, expect):
+    from active_airbag.cli import main
+
+    f = _study(tmp_path, f"[axes]\n{axes}\n")
+    assert main(["sweep", str(f), "--out", str(tmp_path / "o"), "--workers", "0"]) == 2
+    line = capsys.readouterr().err.strip()
+    assert "\n" not in line and expect in line and "at every point of the study" in line
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_value_that_fails_only_with_another_axis_stays_an_invalid_row(tmp_path):
+    """The seat forward puts the knees into the bolster only with the 50 mm forward seat: one invalid row."""
+    f = _study(tmp_path, '[axes]\nseat = ["mid", "forward"]\n"occupant.knee_gap_m" = [0.09, 0.03]\n')
+    run_study(load_study(f), str(tmp_path / "o"), workers=0)
+    rows = read_results(tmp_path / "o").to_pylist()
+    bad = [(r["seat"], r["occupant.knee_gap_m"]) for r in rows if r["status"] == "invalid"]
+    assert bad == [("forward", 0.03)] and len(rows) == 4

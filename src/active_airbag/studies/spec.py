@@ -57,7 +57,7 @@ import hashlib
 import itertools
 import math
 import os
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -554,12 +554,48 @@ def study_from_dict(data: dict[str, Any], *, folder: Path, default_name: str) ->
         plant.open({k.removeprefix(FMU_AXIS_PREFIX): v for k, v in first.items()})
         return spec
     assert base is not None
+    _refuse_values_out_of_range(base, axes)
     for point in itertools.islice(study_points(spec), 0, None, max(1, spec.run_count // 64)):
         try:  # a sample of the points, so that an axis no scenario takes fails before any run
             apply_point(base, point.as_dict())
         except ParameterError:
             pass  # an invalid point is a row of the study, not the end of it
     return spec
+
+
+_OWN_FIELDS = {"impact_speed_kmh": "pulse.impact_speed_mps"}
+"""The parameter an axis of another name sets, as the validation names it."""
+
+_CHECKED_POINTS = 1000
+"""An axis with more values has its smallest and largest checked alone (a range's values are monotonic)."""
+
+
+def _refuse_values_out_of_range(base: Scenario, axes: Sequence[Axis]) -> None:
+    """Refuse an axis value outside its own parameter's range: it fails at every point of the study.
+
+    Each value is applied alone to the base. Where the only problem is the
+    axis's own parameter (its range, not a combination with another axis's
+    value), no point of the study could take it, and the study stops before
+    its first run, naming the axis, the value and the range. A value that
+    fails only together with others stays an ``invalid`` row.
+    """
+    for axis in axes:
+        if axis.name in ("occupant", "seat", "belted", "crash"):
+            continue  # categories, checked when read
+        values: Sequence[Any] = axis.values
+        if len(values) > _CHECKED_POINTS:
+            values = (min(values), max(values))
+        own = _OWN_FIELDS.get(axis.name, axis.name)
+        for value in values:
+            try:
+                apply_point(base, {axis.name: value})
+            except ParameterError as exc:
+                problems = str(exc).removeprefix("invalid parameters: ").split("; ")
+                names = [p.split(" = ", 1)[0] for p in problems]
+                if all(n == own or (axis.name == "fault" and n.startswith("fault.")) for n in names):
+                    shown = value if axis.name != "fault" else f"{{kind = {value.kind!r}, ...}}"
+                    head = "" if own == axis.name else f"{axis.name} = {shown}: "
+                    raise ScenarioError(f"[axes] {head}{problems[0]} (at every point of the study)") from None
 
 
 BUILTIN_STUDIES = ("envelope-v1", "envelope-control-v1", "envelope-estimated-v1")
