@@ -414,3 +414,10 @@ def test_a_value_that_fails_only_with_another_axis_stays_an_invalid_row(tmp_path
     rows = read_results(tmp_path / "o").to_pylist()
     bad = [(r["seat"], r["occupant.knee_gap_m"]) for r in rows if r["status"] == "invalid"]
     assert bad == [("forward", 0.03)] and len(rows) == 4
+
+
+def test_an_empty_study_and_an_unknown_sample_key_are_named(tmp_path):
+    with pytest.raises(ScenarioError, match=r"\[axes\] is empty and nothing is sampled"):
+        load_study(_study(tmp_path, "[axes]\n"))
+    with pytest.raises(ScenarioError, match=r"\[sample\] count: unknown key"):
+        load_study(_study(tmp_path, "[sample]\ncount = 5\n[sample.ranges]\nimpact_speed_kmh = [32, 64]\n"))

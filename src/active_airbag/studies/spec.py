@@ -365,7 +365,10 @@ def _axes(base: Scenario | None, table: Any) -> tuple[Axis, ...]:
 def _samples(base: Scenario | None, table: Any) -> tuple[dict[str, float], ...]:
     if table is None:
         return ()
-    if not isinstance(table, dict) or set(table) - {"n", "seed", "ranges"} or "ranges" not in table:
+    if isinstance(table, dict) and set(table) - {"n", "seed", "ranges"}:
+        unknown = ", ".join(sorted(set(table) - {"n", "seed", "ranges"}))
+        raise ScenarioError(f"[sample] {unknown}: unknown key; [sample] has n, seed and a table [sample.ranges]")
+    if not isinstance(table, dict) or "ranges" not in table:
         raise ScenarioError("study file: [sample] has n, seed and a table [sample.ranges]")
     n, seed = table.get("n", 100), table.get("seed", 0)
     if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_SAMPLES:
@@ -514,6 +517,8 @@ def study_from_dict(data: dict[str, Any], *, folder: Path, default_name: str) ->
         raise ScenarioError("study file: needs [axes] or [sample]")
     axes = _axes(base, data.get("axes", {}))
     samples = _samples(base, data.get("sample"))
+    if not axes and not samples:
+        raise ScenarioError("study file: [axes] is empty and nothing is sampled: name at least one axis to vary")
     overlap = {a.name for a in axes} & (set(samples[0]) if samples else set())
     if overlap:
         raise ScenarioError(f"study file: {', '.join(sorted(overlap))} is both an axis and sampled")
