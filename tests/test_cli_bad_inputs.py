@@ -125,6 +125,10 @@ CASES: dict[str, Case] = {
         console=True,
     ),
     "identify-order-zero": Case(("identify", "--order", "0"), "fixed_order.order = 0: must be an integer in [1, inf)"),
+    "reference-scale-huge": Case(("simulate", "--reference-scale", "1e9"), "--reference-scale: '1e9': must be a"),
+    "compare-start-nan": Case(("compare", "t", "--start-ms", "nan"), "--start-ms: 'nan': must be a time in [0, 1000]"),
+    "compare-start-negative": Case(("compare", "t", "--start-ms", "-50"), "--start-ms: '-50': must be a time"),
+    "compare-end-inf": Case(("compare", "t", "--end-ms", "inf"), "--end-ms: 'inf': must be a time in [0, 1000] ms"),
     # silent wrong results
     "impact-speed-nan": Case(
         ("simulate", "--scenario", "s.toml"),

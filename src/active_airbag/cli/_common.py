@@ -198,6 +198,14 @@ onset_ms = number("an onset in [0, 300) ms", 0.0, 300.0, high_open=True)
 """``--onset-ms`` (checked against the crash by the scenario)."""
 
 
+interval_ms = number("a time in [0, 1000] ms", 0.0, 1000.0)
+"""``compare --start-ms`` / ``--end-ms`` (checked against the signals by the rating)."""
+
+
+reference_scale = number("a factor in (0, 2] on the reference", 0.0, 2.0, low_open=True)
+"""``--reference-scale``: the thesis uses 1.05; a factor of 2 doubles the reference's deceleration."""
+
+
 def output_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--force", action="store_true", help="write beside files in --out that are not the toolkit's (never replaced)"

@@ -21,6 +21,7 @@ from ._common import (
     output_options,
     plant_of,
     plant_options,
+    reference_scale,
     warn,
 )
 
@@ -198,7 +199,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     sim.add_argument(
         "--monitor", action="store_true", help="watch the sensors and actuators and fall back on a fault (--controller)"
     )
-    sim.add_argument("--reference-scale", type=float, default=1.0, help="factor on the reference (thesis: 1.05)")
+    sim.add_argument(
+        "--reference-scale", type=reference_scale, default=1.0, help="factor on the reference, in (0, 2] (thesis: 1.05)"
+    )
     sim.add_argument("--bandwidth", type=bandwidth_hz, default=200.0, help="target mean bandwidth [Hz]")
     sim.add_argument("--no-tune", action="store_true", help="thesis f_i, k for --bandwidth, no tuner")
     sim.add_argument(

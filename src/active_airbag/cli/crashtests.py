@@ -7,7 +7,7 @@ import contextlib
 import json
 
 from .._json import finite_or_none
-from ._common import output_folder, output_options, plant_of, plant_options, warn
+from ._common import interval_ms, output_folder, output_options, plant_of, plant_options, warn
 
 
 def _cmd_crashtest(args: argparse.Namespace) -> int:
@@ -91,8 +91,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     cmp_.add_argument("test", help="an ISO-MME or EV5 test: its folder, header file (.mme, .EV5) or .zip")
     plant_options(cmp_)
     cmp_.add_argument("--channel", help="the test's head channel (code or number; default: the driver's head CG X)")
-    cmp_.add_argument("--start-ms", type=float, help="start of the rated interval [ms] (default 0)")
-    cmp_.add_argument("--end-ms", type=float, help="end of the rated interval [ms] (default: the end of either signal)")
+    cmp_.add_argument("--start-ms", type=interval_ms, help="start of the rated interval [ms] (default 0)")
+    cmp_.add_argument(
+        "--end-ms", type=interval_ms, help="end of the rated interval [ms] (default: the end of either signal)"
+    )
     cmp_.add_argument("--out", help="folder for compare.png and rating.json")
     output_options(cmp_)
     cmp_.add_argument("--json", action="store_true", help="print one JSON object")
