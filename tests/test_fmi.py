@@ -2,6 +2,7 @@
 
 import json
 import os
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -538,3 +539,28 @@ def test_the_monitor_and_the_estimator_run_on_the_fmu_as_on_the_model(plant, mod
     on_fmu = loop.run_on(plant)
     assert np.isfinite(loop.estimate_mps2[500])  # the estimator ran on the FMU's signals
     assert summarize(on_fmu).hic36 == pytest.approx(own, rel=0.01)
+
+
+@pytest.mark.parametrize(
+    ("value", "expect"),
+    [
+        ("control_dt_s = 1e-12", "control_dt_s = 1e-12: must be a finite number in [1e-06, 0.01] s"),
+        ("end_time_s = 1e9", "end_time_s = 1000000000.0: must be a finite number in (0, 1] s"),
+        ("control_dt_s = 0.0", "control_dt_s = 0.0: must be"),
+        ("vent_reference_m2 = -1.7e-3", "vent_reference_m2 = -0.0017: must be a finite number in (0, 1] m^2"),
+        ("ambient_pressure_pa = 0.0", "ambient_pressure_pa = 0.0: must be"),
+        ("impact_speed_mps = nan", "impact_speed_mps = nan: must be"),
+    ],
+)
+def test_the_values_a_plant_says_of_itself_are_checked_before_any_run(toy, tmp_path, value, expect):
+    """A period of 1e-12 s or an end at 1e9 s would size a run's tables beyond any memory: refused, one line."""
+    from active_airbag.fmi import FmuPlant, load_mapping
+
+    name = value.split(" = ")[0]
+    text = "\n".join(f"{value}" if line.startswith(name + " = ") else line for line in _MAPPING.splitlines())
+    mapping = tmp_path / "map.toml"
+    mapping.write_text(text)
+    shutil.copy(toy.parent / "original.csv", tmp_path / "original.csv")
+    with pytest.raises(InputFileError) as err:
+        FmuPlant(toy, load_mapping(mapping))
+    assert expect in str(err.value) and "\n" not in str(err.value)

@@ -272,7 +272,42 @@ def _plant_values(m: FmuMapping, variables: dict[str, Any], where: str) -> dict[
             raise InputFileError(f"{where}: no value for {name}; give it in the mapping's [plant] table")
     for name, default in _OPTIONAL.items():
         values.setdefault(name, default)
+    _check_plant_values(values, where)
     return values
+
+
+_PLANT_RANGES: dict[str, tuple[float, float, bool, str]] = {
+    # name: (low, high, low open, unit); the embedded model's own ranges where it has them
+    "control_dt_s": (1e-6, 1e-2, False, "s"),
+    "end_time_s": (0.0, 1.0, True, "s"),
+    "vent_reference_m2": (0.0, 1.0, True, "m^2"),
+    "ambient_pressure_pa": (0.0, 1e6, True, "Pa"),
+    "initial_head_wheel_distance_m": (0.0, 2.0, True, "m"),
+    "impact_speed_mps": (0.0, 40.0, True, "m/s"),
+    "bottomed_thickness_m": (0.0, 0.5, False, "m"),
+    "seed": (0.0, 2.0**63, False, ""),
+}
+"""The range of each value a plant says of itself (checked before any run: a period of 1e-12 s or an end at
+1e9 s would make a run's tables of astronomical size)."""
+
+
+def _check_plant_values(values: dict[str, float], where: str) -> None:
+    """Refuse, in one line, a plant value outside its range (:data:`_PLANT_RANGES`)."""
+    for name, (low, high, low_open, unit) in _PLANT_RANGES.items():
+        value = values.get(name)
+        if value is None:
+            continue
+        above = value > low if low_open else value >= low
+        if not (math.isfinite(value) and above and value <= high):
+            bracket = "(" if low_open else "["
+            raise InputFileError(
+                f"{where}: {name} = {value!r}: must be a finite number in {bracket}{low:g}, {high:g}] {unit}".rstrip()
+            )
+    if values.get("seed") is not None and float(values["seed"]) != int(values["seed"]):
+        raise InputFileError(f"{where}: seed = {values['seed']!r}: must be a whole number")
+    travel = values.get("thorax_travel_m")
+    if travel is not None and not math.isnan(travel) and not (math.isfinite(travel) and 0.0 < travel <= 0.5):
+        raise InputFileError(f"{where}: thorax_travel_m = {travel!r}: must be a finite number in (0, 0.5] m, or NaN")
 
 
 def _known(value: float) -> float | None:
