@@ -164,8 +164,7 @@ class OutputFolder:
         where = f"{option} {str(folder)!r}"
         if not str(folder):
             raise InputFileError(f"{option} '': must name a folder")
-        if path.is_symlink():
-            raise InputFileError(f"{where} is a symbolic link; give the folder itself (nothing is written through one)")
+        _refuse_links(path, where, "give the folder itself (nothing is written through one)")
         if path.exists() and not path.is_dir():
             raise InputFileError(f"{where} is a file, not a folder")
         for name in planned:
@@ -311,11 +310,7 @@ def check_writable(path: str | Path, *, overwrite: bool, option: str = "file") -
     where = f"{option} {str(path)!r}"
     if not str(path):
         raise InputFileError(f"{option} '': must name a file")
-    if p.is_symlink():
-        raise InputFileError(f"{where} is a symbolic link; nothing is written through links")
-    link = linked_folder(p)
-    if link is not None:
-        raise InputFileError(f"{where}: folder {str(link)!r} is a symbolic link; nothing is written through links")
+    _refuse_links(p, where, "nothing is written through links")
     if p.is_dir():
         raise InputFileError(f"{where} is a folder")
     if p.exists() and not overwrite:
@@ -361,6 +356,15 @@ def write_file(path: str | Path, data: bytes, *, overwrite: bool, option: str = 
         Path(tmp).unlink(missing_ok=True)
         raise
     return p
+
+
+def _refuse_links(path: Path, where: str, remedy: str) -> None:
+    """Refuse ``path`` if it, or a folder on the way to it (:func:`linked_folder`), is a symbolic link."""
+    if path.is_symlink():
+        raise InputFileError(f"{where} is a symbolic link; {remedy}")
+    link = linked_folder(path)
+    if link is not None:
+        raise InputFileError(f"{where}: folder {str(link)!r} is a symbolic link; nothing is written through links")
 
 
 def linked_folder(path: str | Path) -> Path | None:

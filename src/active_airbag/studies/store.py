@@ -48,7 +48,7 @@ class StudyStore:
         where = f"--out {str(folder)!r}"
         if self.folder.is_symlink():
             raise InputFileError(f"{where} is a symbolic link; nothing is written through links")
-        link = linked_folder(self.folder / STUDY_JSON)
+        link = linked_folder(self.folder)
         if link is not None:
             raise InputFileError(f"{where}: folder {str(link)!r} is a symbolic link; nothing is written through links")
         if self.folder.exists() and not self.folder.is_dir():
