@@ -170,3 +170,40 @@ def test_simulate_writes_an_ev5_test_and_bad_curves_exit_2(tmp_path, capsys):
     assert main(["simulate", "--scenario", str(tmp_path / "s.toml")]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "is in 'NWM' (moment); a pulse needs an acceleration" in err
+
+
+def _edit_spec(folder, old, new):
+    spec = folder / "v09999.EV5"
+    text = spec.read_bytes().decode("utf-8")
+    assert old in text
+    spec.write_bytes(text.replace(old, new).encode("utf-8"))
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (("DELT:   0.0001", "DELT:   0"), r"DELT = 0\.0: a curve of values alone needs a finite DELT > 0"),
+        (("DELT:   0.0001", "DELT:   nan"), r"DELT = nan: a curve of values alone needs a finite DELT > 0"),
+        (("DELT:   0.0001", "DELT:   -1e-4"), r"DELT = -0\.0001"),
+        (("DELT:   0.0001", "DELT:   inf"), r"DELT = inf"),
+        (("CURNO:  2", "CURNO:  1"), r"CURNO = 1 is given to two curves"),
+    ],
+)
+def test_bad_specifications_of_value_curves_are_refused_in_one_line(tmp_path, edit, message):
+    _make_test(tmp_path / "test", xy=False)
+    _edit_spec(tmp_path / "test", *edit)
+    with pytest.raises(InputFileError, match=message) as err:
+        read_ev5(tmp_path / "test")
+    assert "\n" not in str(err.value)
+
+
+def test_a_curve_value_that_is_not_finite_or_an_absurd_first_time_is_refused(tmp_path):
+    _make_test(tmp_path / "test")
+    curve = tmp_path / "test" / "v09999.002"
+    lines = curve.read_text().splitlines()
+    curve.write_text("\n".join([*lines[:4], "1.0E-03 nan", *lines[5:]]) + "\n")
+    with pytest.raises(InputFileError, match=r"line 5 '1\.0E-03 nan' is not a finite number"):
+        read_ev5(tmp_path / "test")
+    curve.write_text("\n".join(["1E+300 0.0", *lines[1:]]) + "\n")
+    with pytest.raises(InputFileError, match=r"first sample at 1e\+300 s: must be a finite time within 10 s"):
+        read_ev5(tmp_path / "test")

@@ -30,6 +30,7 @@ one :class:`~active_airbag.errors.InputFileError`.
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Iterable
 from pathlib import Path, PurePosixPath
@@ -82,6 +83,10 @@ YUNITS: dict[str, tuple[str, float]] = {
 """Value units (upper case) -> (quantity, factor to SI)."""
 
 _FIELD = re.compile(r"^\s*([A-Z][A-Z0-9_]{1,11})(?:\s*[:=]\s*|\s+|$)(.*)$")
+
+
+FIRST_SAMPLE_LIMIT_S = 10.0
+"""A curve's first sample must lie within this of the test's time zero [s] (a crash test records a second or so)."""
 
 
 def _specification(text: str, where: str) -> tuple[dict[str, str], list[dict[str, str]]]:
@@ -148,6 +153,8 @@ def read_ev5(path: str | Path, curves: Iterable[str] | None = None) -> CrashTest
             number = int(record["CURNO"])
         except ValueError:
             raise InputFileError(f"{where}: CURNO = {record['CURNO']!r} is not a curve number") from None
+        if number in numbered:
+            raise InputFileError(f"{where}: CURNO = {number} is given to two curves")
         numbered[number] = record
     wanted = None if curves is None else {c.strip().upper() for c in curves}
 
@@ -180,11 +187,14 @@ def _curve(number: int, record: dict[str, str], files: TestFiles, stem: str) -> 
         if not parts:
             continue
         try:
-            rows.append([float(p) for p in parts])
+            row = [float(p) for p in parts]
         except ValueError:
             if rows:
                 raise InputFileError(f"{where}: line {k} {raw.strip()!r} is not a number") from None
             continue  # a heading above the points
+        if not all(math.isfinite(v) for v in row):
+            raise InputFileError(f"{where}: line {k} {raw.strip()!r} is not a finite number (EV5 has no missing value)")
+        rows.append(row)
     widths = {len(r) for r in rows}
     if not rows or len(widths) != 1 or widths.pop() not in (1, 2):
         raise InputFileError(f"{where}: needs one point per line, 'time value' or 'value' (found {len(rows)} lines)")
@@ -196,10 +206,15 @@ def _curve(number: int, record: dict[str, str], files: TestFiles, stem: str) -> 
         time, values = data[:, 0] * x_factor, data[:, 1]
     else:
         delt = _real(record, "DELT", where)
-        if delt is None or not delt > 0.0:
-            raise InputFileError(f"{where}: a curve of values alone needs DELT > 0 (and NFP)")
+        if delt is None or not (math.isfinite(delt) and delt > 0.0):
+            raise InputFileError(f"{where}: DELT = {delt!r}: a curve of values alone needs a finite DELT > 0 (and NFP)")
         time = np.asarray(((nfp or 0) + np.arange(data.shape[0])) * delt * x_factor, dtype=float)
         values = data[:, 0]
+    if not np.all(np.isfinite(time)) or abs(float(time[0])) > FIRST_SAMPLE_LIMIT_S:
+        raise InputFileError(
+            f"{where}: first sample at {float(time[0])!r} s: must be a finite time within "
+            f"{FIRST_SAMPLE_LIMIT_S:g} s of the test's time zero"
+        )
     if np.any(np.diff(time) <= 0.0):
         raise InputFileError(f"{where}: its times do not increase")
     return Channel(
