@@ -172,3 +172,35 @@ def test_a_pulse_reads_only_its_channel(tmp_path):
     assert pulse.time_s[-1] == pytest.approx(0.12)
     with pytest.raises(InputFileError, match="it has 10VEHCCG0000ACXP, 11HEAD0000H3ACXP, 11CHST0000H3ACXP"):
         isomme_pulse(folder, "10VEHCCG0000ACYP")
+
+
+def _replace(path, old, new):
+    text = path.read_text(encoding="utf-8")
+    assert old in text
+    path.write_text(text.replace(old, new, 1), encoding="utf-8")
+
+
+def test_malformed_channel_files_are_named_in_one_line(tmp_path):
+    """A channel number that is not one, a NaN first-sample time, an explicit time that goes back: one line each."""
+    from active_airbag.crashtest import read_isomme
+
+    _make_test(tmp_path / "a")
+    _replace(tmp_path / "a" / "Channel" / "T1.chn", "Name of channel 001", "Name of channel abc")
+    with pytest.raises(InputFileError, match=r"'Name of channel abc' has no channel number"):
+        read_isomme(tmp_path / "a")
+    _make_test(tmp_path / "b")
+    _replace(tmp_path / "b" / "Channel" / "T1.001", ":-0.01\n", ":NaN\n")
+    with pytest.raises(InputFileError, match=r"Time of first sample = 'NaN': must be a finite number"):
+        read_isomme(tmp_path / "b")
+    _make_test(tmp_path / "c")
+    _replace(tmp_path / "c" / "Channel" / "T1.001", ":-0.01\n", ":1e300\n")
+    with pytest.raises(InputFileError, match=r"first sample at 1e\+300 s: must be a finite time within 10 s"):
+        read_isomme(tmp_path / "c")
+    _make_test(tmp_path / "d", explicit_time=True)
+    time_file = tmp_path / "d" / "Channel" / "T1.001"
+    lines = time_file.read_text().splitlines()
+    lines[20] = lines[19]  # a repeated time
+    time_file.write_text("\n".join(lines) + "\n")
+    with pytest.raises(InputFileError, match=r"T1\.001.*its times do not increase") as err:
+        read_isomme(tmp_path / "d")
+    assert "\n" not in str(err.value)

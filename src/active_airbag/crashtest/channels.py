@@ -13,9 +13,45 @@ from ..errors import InputFileError, ParameterError
 if TYPE_CHECKING:
     from ..signals import CrashPulse
 
-__all__ = ["Channel", "CrashTest", "cfc_filtered", "channel_pulse"]
+__all__ = ["FIRST_SAMPLE_LIMIT_S", "Channel", "CrashTest", "cfc_filtered", "channel_pulse", "check_times"]
 
 FloatArray = NDArray[np.float64]
+
+FIRST_SAMPLE_LIMIT_S = 10.0
+"""A channel's first sample must lie within this of the test's time zero [s] (a crash test records a second or so)."""
+
+
+def check_times(time_s: FloatArray, where: str) -> FloatArray:
+    """A channel's sample times, refused in one line unless finite, near time zero and strictly increasing.
+
+    Parameters
+    ----------
+    time_s : ndarray
+        The times [s].
+    where : str
+        The file, for the message.
+
+    Returns
+    -------
+    ndarray
+        ``time_s``.
+    """
+    if not np.all(np.isfinite(time_s)):
+        k = int(np.argmax(~np.isfinite(time_s)))
+        raise InputFileError(f"{where}: sample {k + 1}'s time is {float(time_s[k])!r}: must be a finite time")
+    if abs(float(time_s[0])) > FIRST_SAMPLE_LIMIT_S:
+        raise InputFileError(
+            f"{where}: first sample at {float(time_s[0])!r} s: must be a finite time within "
+            f"{FIRST_SAMPLE_LIMIT_S:g} s of the test's time zero"
+        )
+    steps = np.diff(time_s)
+    if np.any(steps <= 0.0):
+        k = int(np.argmax(steps <= 0.0))
+        raise InputFileError(
+            f"{where}: its times do not increase (sample {k + 2} at {float(time_s[k + 1])!r} s after "
+            f"{float(time_s[k])!r} s)"
+        )
+    return time_s
 
 
 @dataclass(frozen=True, eq=False)

@@ -41,7 +41,7 @@ from numpy.typing import NDArray
 
 from ..constants import GRAVITY_MPS2
 from ..errors import InputFileError
-from .channels import Channel, CrashTest, channel_pulse
+from .channels import Channel, CrashTest, channel_pulse, check_times
 from .files import TestFiles
 
 if TYPE_CHECKING:
@@ -83,10 +83,6 @@ YUNITS: dict[str, tuple[str, float]] = {
 """Value units (upper case) -> (quantity, factor to SI)."""
 
 _FIELD = re.compile(r"^\s*([A-Z][A-Z0-9_]{1,11})(?:\s*[:=]\s*|\s+|$)(.*)$")
-
-
-FIRST_SAMPLE_LIMIT_S = 10.0
-"""A curve's first sample must lie within this of the test's time zero [s] (a crash test records a second or so)."""
 
 
 def _specification(text: str, where: str) -> tuple[dict[str, str], list[dict[str, str]]]:
@@ -210,13 +206,7 @@ def _curve(number: int, record: dict[str, str], files: TestFiles, stem: str) -> 
             raise InputFileError(f"{where}: DELT = {delt!r}: a curve of values alone needs a finite DELT > 0 (and NFP)")
         time = np.asarray(((nfp or 0) + np.arange(data.shape[0])) * delt * x_factor, dtype=float)
         values = data[:, 0]
-    if not np.all(np.isfinite(time)) or abs(float(time[0])) > FIRST_SAMPLE_LIMIT_S:
-        raise InputFileError(
-            f"{where}: first sample at {float(time[0])!r} s: must be a finite time within "
-            f"{FIRST_SAMPLE_LIMIT_S:g} s of the test's time zero"
-        )
-    if np.any(np.diff(time) <= 0.0):
-        raise InputFileError(f"{where}: its times do not increase")
+    check_times(time, where)
     return Channel(
         number=number,
         code=_curve_code(record),

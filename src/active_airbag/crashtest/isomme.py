@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 
 from ..constants import GRAVITY_MPS2
 from ..errors import InputFileError
-from .channels import Channel, CrashTest, channel_pulse
+from .channels import Channel, CrashTest, channel_pulse, check_times
 from .files import TestFiles
 
 if TYPE_CHECKING:
@@ -104,9 +104,12 @@ def _number(fields: dict[str, list[str]], name: str, where: str) -> float | None
     if value is None:
         return None
     try:
-        return float(value)
+        number = float(value)
     except ValueError:
         raise InputFileError(f"{where}: {name} = {value!r} is not a number") from None
+    if not math.isfinite(number):
+        raise InputFileError(f"{where}: {name} = {value!r}: must be a finite number")
+    return number
 
 
 def read_isomme(path: str | Path, codes: Iterable[str] | None = None) -> CrashTest:
@@ -139,11 +142,16 @@ def read_isomme(path: str | Path, codes: Iterable[str] | None = None) -> CrashTe
         raise InputFileError(f"ISO-MME test {files.label!r}: needs one Channel/*.chn file, found {len(chn)}")
     listing, _ = _header(files.text(chn[0]).splitlines())
     stem = str(PurePosixPath(chn[0]).with_suffix(""))
-    numbers = {  # channel number -> its code as listed ("CODE / description")
-        int(key.rsplit(" ", 1)[1]): values[0].split("/", 1)[0].strip().upper()
-        for key, values in listing.items()
-        if key.startswith("name of channel ")
-    }
+    numbers: dict[int, str] = {}  # channel number -> its code as listed ("CODE / description")
+    for key, values in listing.items():
+        if not key.startswith("name of channel "):
+            continue
+        label = key.rsplit(" ", 1)[1]
+        if not label.isdigit():
+            raise InputFileError(
+                f"ISO-MME channel list {chn[0]!r} in {files.label!r}: 'Name of channel {label}' has no channel number"
+            )
+        numbers[int(label)] = values[0].split("/", 1)[0].strip().upper()
     loaded: dict[int, tuple[dict[str, list[str]], list[str], str]] = {}
 
     def load(number: int) -> tuple[dict[str, list[str]], list[str], str]:
@@ -206,7 +214,8 @@ def _channel(
         t_quantity, t_factor = UNITS.get(t_unit, ("unknown", 1.0))
         if t_quantity != "time":
             raise InputFileError(f"{where}: its time channel is in {t_unit!r}, not s or ms")
-        time = _samples(t_data, f"ISO-MME channel file {t_name!r} in {label!r}") * t_factor
+        t_where = f"ISO-MME channel file {t_name!r} in {label!r}"
+        time = check_times(_samples(t_data, t_where) * t_factor, t_where)
         if time.size != values.size:
             raise InputFileError(f"{where}: {values.size} samples, its time channel {time.size}")
     elif quantity == "time" and _field(head, "Sampling interval") is None:
@@ -216,7 +225,7 @@ def _channel(
         t0 = _number(head, "Time of first sample", where) or 0.0
         if dt is None or not dt > 0.0:
             raise InputFileError(f"{where}: needs a Sampling interval > 0 (or an explicit time channel)")
-        time = np.asarray(t0 + dt * np.arange(values.size), dtype=float)
+        time = check_times(np.asarray(t0 + dt * np.arange(values.size), dtype=float), where)
     cfc = _number(head, "Channel frequency class", where)
     return Channel(
         number=number,
