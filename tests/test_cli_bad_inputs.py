@@ -128,6 +128,8 @@ CASES: dict[str, Case] = {
     "reference-scale-huge": Case(("simulate", "--reference-scale", "1e9"), "--reference-scale: '1e9': must be a"),
     "compare-start-nan": Case(("compare", "t", "--start-ms", "nan"), "--start-ms: 'nan': must be a time in [0, 1000]"),
     "compare-start-negative": Case(("compare", "t", "--start-ms", "-50"), "--start-ms: '-50': must be a time"),
+    "plant-empty": Case(("simulate", "--plant", ""), "--plant '': must name a file"),
+    "scenario-empty": Case(("simulate", "--scenario", ""), "--scenario '': must name a file"),
     "compare-end-inf": Case(("compare", "t", "--end-ms", "inf"), "--end-ms: 'inf': must be a time in [0, 1000] ms"),
     # silent wrong results
     "impact-speed-nan": Case(

@@ -74,6 +74,9 @@ def crash_table(summary: CrashSummary) -> str:
 
 def plant_of(args: argparse.Namespace) -> Plant:
     """The plant of a command: ``--plant model.fmu``, or the embedded model of ``--scenario``."""
+    for option in ("plant", "plant_mapping", "scenario"):
+        if getattr(args, option, None) == "":
+            raise InputFileError(f"--{option.replace('_', '-')} '': must name a file")
     if getattr(args, "plant_mapping", None) and not getattr(args, "plant", None):
         raise InputFileError("--plant-mapping needs --plant: it maps an FMU's variables")
     if getattr(args, "plant", None):
