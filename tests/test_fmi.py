@@ -564,3 +564,24 @@ def test_the_values_a_plant_says_of_itself_are_checked_before_any_run(toy, tmp_p
     with pytest.raises(InputFileError) as err:
         FmuPlant(toy, load_mapping(mapping))
     assert expect in str(err.value) and "\n" not in str(err.value)
+
+
+def test_an_fmi_1_fmu_is_named_as_such_in_one_line(tmp_path):
+    import zipfile
+
+    from active_airbag.fmi import FmuPlant
+
+    fmu = tmp_path / "old.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.writestr(
+            "modelDescription.xml",
+            '<?xml version="1.0" encoding="UTF-8"?>\n'
+            '<fmiModelDescription fmiVersion="1.0" modelName="Old" modelIdentifier="Old" guid="{1}" '
+            'numberOfContinuousStates="0" numberOfEventIndicators="0">\n'
+            "<ModelVariables/>\n<Implementation><CoSimulation_StandAlone><Capabilities/>"
+            "</CoSimulation_StandAlone></Implementation>\n</fmiModelDescription>\n",
+        )
+    with pytest.raises(InputFileError) as err:
+        FmuPlant(fmu)
+    assert "is FMI 1.0; a plant needs FMI 2.0 or 3.0 co-simulation" in str(err.value)
+    assert "\n" not in str(err.value)

@@ -310,6 +310,11 @@ def _check_plant_values(values: dict[str, float], where: str) -> None:
         raise InputFileError(f"{where}: thorax_travel_m = {travel!r}: must be a finite number in (0, 0.5] m, or NaN")
 
 
+def _one_line(message: object) -> str:
+    """A message of FMPy's (an exception or a problem) on one line."""
+    return " ".join(str(message).split()) or type(message).__name__
+
+
 def _known(value: float) -> float | None:
     """``value``, or None for NaN (an optional plant value the FMU does not give)."""
     return None if math.isnan(value) else value
@@ -344,15 +349,18 @@ class FmuPlant:
         if not self.path.is_file():
             raise InputFileError(f"{where}: no such file")
         try:
-            self.description = read_model_description(str(self.path))
+            self.description = read_model_description(str(self.path), validate=False)
         except Exception as exc:  # FMPy raises plain exceptions for broken archives and XML
-            raise InputFileError(f"{where} cannot be read ({exc})") from None
-        problems = validate_fmu(str(self.path))
-        if problems:
-            raise InputFileError(f"{where} fails FMPy's validation: {'; '.join(problems)}")
+            raise InputFileError(f"{where} cannot be read ({_one_line(exc)})") from None
         version = str(self.description.fmiVersion)
-        if not version.startswith(("2.", "3.")):
+        if not version.startswith(("2.", "3.")):  # named before FMPy's schema check, which would list its errors
             raise InputFileError(f"{where} is FMI {version}; a plant needs FMI 2.0 or 3.0 co-simulation")
+        try:
+            problems = validate_fmu(str(self.path))
+        except Exception as exc:
+            raise InputFileError(f"{where} cannot be validated ({_one_line(exc)})") from None
+        if problems:
+            raise InputFileError(f"{where} fails FMPy's validation: {'; '.join(_one_line(p) for p in problems)}")
         if self.description.coSimulation is None:
             raise InputFileError(f"{where} is model exchange only; a plant needs FMI co-simulation")
         variables = {v.name: v for v in self.description.modelVariables}
@@ -379,7 +387,10 @@ class FmuPlant:
             )
         self._unzipped = _extraction_folder()
         self._cleanup = weakref.finalize(self, shutil.rmtree, self._unzipped, True)
-        extract(str(self.path), self._unzipped)
+        try:
+            extract(str(self.path), self._unzipped)
+        except Exception as exc:  # FMPy refuses absolute paths and other unsafe members with plain exceptions
+            raise InputFileError(f"{where} cannot be extracted ({_one_line(exc)})") from None
         self._info = PlantInfo(
             name=f"{self.description.modelName} ({self.path.name})",
             control_dt_s=dt,
