@@ -3,7 +3,7 @@
 Some steps are deterministic and slow next to what uses them: the default
 controller design of the embedded model (identification and tuning, about
 5 s) is asked for by every ``airbag simulate --controller ...``, every
-report and every study worker. :func:`kept` stores such a result in the
+report and every controlled study. :func:`kept` stores such a result in the
 toolkit's user cache folder (:func:`~active_airbag._compile.toolkit_cache_folder`,
 ``kept/<kind>/<digest>.pickle``) under a digest of everything that decides
 it, so that the next process loads it instead of computing it again.
