@@ -356,8 +356,21 @@ def test_nothing_is_written_through_a_linked_folder(tmp_path, capsys, monkeypatc
     assert list((tmp_path / "elsewhere").iterdir()) == []
 
 
+@pytest.fixture(scope="module")
+def two_part_study(tmp_path_factory):
+    """A finished study of two runs in two parts (its study file, its folder)."""
+    from active_airbag.cli import main
+
+    folder = tmp_path_factory.mktemp("two-parts")
+    study = _study(folder, "batch_size = 1\n[axes]\nimpact_speed_kmh = [40, 56]\n")
+    assert main(["sweep", str(study), "--out", str(folder / "o"), "--workers", "0"]) == 0
+    return study, folder / "o"
+
+
 @pytest.mark.parametrize("damage", ["garbage", "truncated", "foreign", "copied"])
-def test_a_damaged_foreign_or_copied_part_is_named_on_resume_and_in_the_report(tmp_path, capsys, damage):
+def test_a_damaged_foreign_or_copied_part_is_named_on_resume_and_in_the_report(
+    tmp_path, capsys, damage, two_part_study
+):
     """Every part is read and checked: the report never counts a run twice, and nothing ends in a traceback."""
     import shutil
 
@@ -365,9 +378,9 @@ def test_a_damaged_foreign_or_copied_part_is_named_on_resume_and_in_the_report(t
 
     from active_airbag.cli import main
 
-    study = _study(tmp_path, "batch_size = 1\n[axes]\nimpact_speed_kmh = [40, 56]\n")
+    study, done = two_part_study
     out = tmp_path / "o"
-    assert main(["sweep", str(study), "--out", str(out), "--workers", "0"]) == 0
+    shutil.copytree(done, out)
     parts = sorted((out / "results.parquet").glob("part-*.parquet"))
     assert len(parts) == 2
     extra = out / "results.parquet" / "part-extra.parquet"
