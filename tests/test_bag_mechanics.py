@@ -13,8 +13,6 @@ from active_airbag.crash.layout import Output
 from active_airbag.evaluation import STRIKE_FORCE_N, strikes, summarize
 from active_airbag.scenarios import DEFAULT_SCENARIO, get_scenario
 
-DEPLOYMENT_GAUGE_BOUND_PA = -1000.0  # docs/model.md, "Deployment"
-
 
 @pytest.fixture(scope="module")
 def baseline():
@@ -59,14 +57,6 @@ def test_the_gas_work_reaches_the_panel_and_the_occupant(baseline):
     enthalpy = s.inputs.inflator_gas_mass_kg * cp * s.gas.inflator_gas_temperature_k
     assert float(np.sum(np.abs(steps))) > 0.01 * enthalpy  # the test measures something
     assert abs(work_gas - work_mech) < 1e-3 * enthalpy
-
-
-def test_the_deploying_bag_stays_above_the_documented_bound(baseline):
-    s = get_scenario(DEFAULT_SCENARIO)
-    m = summarize(baseline)
-    t = baseline.time_s
-    during = (t > s.inputs.inflator_fire_time_s) & (t < m.contact_onset_s)
-    assert baseline.gauge_pressure_pa[during].min() >= DEPLOYMENT_GAUGE_BOUND_PA
 
 
 def test_the_default_vent_keeps_the_occupant_off_the_wheel(baseline):

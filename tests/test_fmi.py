@@ -544,10 +544,10 @@ def test_the_monitor_and_the_estimator_run_on_the_fmu_as_on_the_model(plant, mod
 @pytest.mark.parametrize(
     ("value", "expect"),
     [
-        ("control_dt_s = 1e-12", "control_dt_s = 1e-12: must be a finite number in [1e-06, 0.01] s"),
-        ("end_time_s = 1e9", "end_time_s = 1000000000.0: must be a finite number in (0, 1] s"),
+        ("control_dt_s = 1e-12", "control_dt_s = 1e-12: must be a finite number in [1e-06, 0.01]"),
+        ("end_time_s = 1e9", "end_time_s = 1000000000.0: must be a finite number in (0, 1]"),
         ("control_dt_s = 0.0", "control_dt_s = 0.0: must be"),
-        ("vent_reference_m2 = -1.7e-3", "vent_reference_m2 = -0.0017: must be a finite number in (0, 1] m^2"),
+        ("vent_reference_m2 = -1.7e-3", "vent_reference_m2 = -0.0017: must be a finite number in (0, inf)"),
         ("ambient_pressure_pa = 0.0", "ambient_pressure_pa = 0.0: must be"),
         ("impact_speed_mps = nan", "impact_speed_mps = nan: must be"),
     ],

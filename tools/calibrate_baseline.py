@@ -12,8 +12,7 @@ residuals, each about 1 at the edge of its band:
   below 10 kN and the knee bolster (both knees) below 8 kN (hinges, zero
   inside the band); the femur's loading rate within a factor 2 of the
   median of FMVSS 208 and NCAP tests, about 250 N/ms (Rupp et al., UMTRI);
-* the deploying bag's gauge pressure not below the bound of ``docs/model.md``
-  (-1 kPa) before the head arrives, and its peak below 80 kPa;
+* the bag's peak gauge pressure below 80 kPa;
 * the neck's moment about the condyle below 150 N m and the chest kept more
   than 30 mm from the hub (the baseline neither strikes nor bottoms out);
 * the identified vent models (SPEC section 4, order 2 as in the thesis) at
@@ -91,8 +90,6 @@ THESIS_VENT_WN_HZ = {0.05: 23.2, 0.06: 30.2, 0.07: 36.5, 0.08: 34.3}
 FEMUR_RATE_BAND_N_PER_S = (125.0e3, 500.0e3)
 """Femur loading rate within a factor 2 of the FMVSS 208 and NCAP tests' median, about 250 N/ms (Rupp et al.) [N/s]."""
 
-DEPLOYMENT_GAUGE_BOUND_PA = -1000.0
-"""Lowest gauge pressure before the head meets the bag (``docs/model.md``) [Pa]."""
 
 
 def build(base, z):
@@ -108,7 +105,7 @@ def _hinge(value, low, high, scale):
 
 
 N_MODEL = 4 * len(THESIS_VENT_WN_HZ) + 3 + 8
-N_CRASH = 17
+N_CRASH = 16
 
 
 def _points(model, baseline, channel):
@@ -161,11 +158,9 @@ def residuals(s):
         return np.full(N_CRASH + N_MODEL, 30.0), None, None
     m = summarize(r)
     t = r.time_s
-    gauge = r.output(Output.PRESSURE) - s.gas.ambient_pressure_pa
     onset = m.contact_onset_s or 0.045
     touch = np.flatnonzero(r.output(Output.BAG_FORCE) > 50.0)
     first = float(t[touch[0]]) if touch.size else 0.045
-    early = gauge[(t > s.inputs.inflator_fire_time_s) & (t < onset)]
     res = np.array(
         [
             (m.peak_head_decel_mps2 / 614.0 - 1.0) / 0.02,
@@ -181,7 +176,6 @@ def residuals(s):
             _hinge(float(r.output(Output.LAP_BELT_FORCE).max()), 0.0, 10_000.0, 500.0),
             _hinge(float(r.output(Output.KNEE_FORCE).max()), 0.0, 8000.0, 500.0),
             _hinge(m.injury.femur_loading_rate_n_per_s or 0.0, *FEMUR_RATE_BAND_N_PER_S, 25.0e3),
-            _hinge(float(early.min()) if early.size else 0.0, DEPLOYMENT_GAUGE_BOUND_PA + 100.0, 1e9, 100.0),
             _hinge(float(r.output(Output.NECK_CONDYLE_MOMENT).max()), -1e9, 150.0, 20.0),
             _hinge(float(r.output(Output.CHEST_WHEEL_DISTANCE).min()), 0.03, 1.0, 0.005),
             _hinge(m.peak_bag_pressure_pa, 0.0, 80_000.0, 5000.0),

@@ -81,9 +81,7 @@ def kept(kind: str, key: bytes, compute: Callable[[], T]) -> T:
     try:
         with open(path, "rb") as f:
             return pickle.load(f)
-    except FileNotFoundError:
-        pass
-    except Exception:  # a truncated or foreign file: compute it again
+    except Exception:  # not there yet, or a truncated or foreign file: compute it
         pass
     result = compute()
     _write(path, result)

@@ -13,7 +13,7 @@ from typing import Any
 
 from .errors import Problem, raise_problems
 
-__all__ = ["bounded", "check_bounds", "describe_range"]
+__all__ = ["bounded", "check_bounds", "describe_range", "out_of_range"]
 
 
 def bounded(
@@ -58,6 +58,11 @@ def describe_range(meta: dict[str, Any]) -> str:
         right = ")"
     kind = "an integer" if meta.get("integer") else "a finite number"
     return f"{kind} in {left}{lo}, {hi}{right}"
+
+
+def out_of_range(value: float, meta: dict[str, Any]) -> bool:
+    """Whether ``value`` is not a finite number in the range of a bounded field's ``meta``."""
+    return not math.isfinite(value) or _violates(float(value), meta)
 
 
 def _violates(value: float, meta: dict[str, Any]) -> bool:

@@ -128,9 +128,8 @@ def strikes(result: SimulationResult) -> dict[str, Strike | None]:
             out[region] = None
             continue
         k = int(hard[0])
-        start = k
-        while start > 0 and force[start - 1] > 0.0:  # back to where this hard contact began
-            start -= 1
+        free = np.nonzero(force[:k] <= 0.0)[0]
+        start = int(free[-1]) + 1 if free.size else 0  # where this hard contact began
         speed = result.output(speed_channel)
         bag = result.output(bag_channel)
         out[region] = Strike(

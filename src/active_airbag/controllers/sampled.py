@@ -35,12 +35,17 @@ def sampled_loop(controller: LoopShapingController, plant: control.StateSpace) -
     return control.tf(control.series(sampled_plant(plant), sampled_controller(controller, float(plant.dt))))
 
 
-def sampled_plant(plant: control.StateSpace) -> control.LTI:
-    """P(z) = C (zI - A)^-1 B + D z^-1 of a discrete plant: its feedthrough reaches the next measurement."""
+def _discrete(plant: control.StateSpace) -> tuple[float, tuple[np.ndarray, ...]]:
+    """The control period and (A, B, C, D) of a discrete plant; refused for a continuous one."""
     dt = float(plant.dt)
     if not (math.isfinite(dt) and dt > 0):
         raise ParameterError(f"plant.dt = {plant.dt!r}: a sampled loop needs a discrete plant")
-    a, b, cm, d = (np.asarray(m, dtype=float) for m in (plant.A, plant.B, plant.C, plant.D))
+    return dt, tuple(np.asarray(m, dtype=float) for m in (plant.A, plant.B, plant.C, plant.D))
+
+
+def sampled_plant(plant: control.StateSpace) -> control.LTI:
+    """P(z) = C (zI - A)^-1 B + D z^-1 of a discrete plant: its feedthrough reaches the next measurement."""
+    dt, (a, b, cm, d) = _discrete(plant)
     strictly = control.ss(a, b, cm, np.zeros_like(d), dt)
     return control.parallel(strictly, control.tf([float(d.ravel()[0])], [1.0, 0.0], dt))
 
@@ -63,10 +68,7 @@ def sampled_plant_response(plant: control.StateSpace, frequencies_hz: np.ndarray
     ndarray of complex
         C (zI - A)^-1 B + D z^-1 at z = exp(j 2 pi f dt).
     """
-    dt = float(plant.dt)
-    if not (math.isfinite(dt) and dt > 0):
-        raise ParameterError(f"plant.dt = {plant.dt!r}: a sampled loop needs a discrete plant")
-    a, b, cm, d = (np.asarray(m, dtype=float) for m in (plant.A, plant.B, plant.C, plant.D))
+    dt, (a, b, cm, d) = _discrete(plant)
     z = np.exp(2j * np.pi * np.asarray(frequencies_hz, dtype=float) * dt)
     n = a.shape[0]
     if n == 0:

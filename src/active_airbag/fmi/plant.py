@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._validation import describe_range, out_of_range
 from ..errors import InputFileError, ParameterError
 from ..plant import (
     Controller,
@@ -276,38 +277,42 @@ def _plant_values(m: FmuMapping, variables: dict[str, Any], where: str) -> dict[
     return values
 
 
-_PLANT_RANGES: dict[str, tuple[float, float, bool, str]] = {
-    # name: (low, high, low open, unit); the embedded model's own ranges where it has them
-    "control_dt_s": (1e-6, 1e-2, False, "s"),
-    "end_time_s": (0.0, 1.0, True, "s"),
-    "vent_reference_m2": (0.0, 1.0, True, "m^2"),
-    "ambient_pressure_pa": (0.0, 1e6, True, "Pa"),
-    "initial_head_wheel_distance_m": (0.0, 2.0, True, "m"),
-    "impact_speed_mps": (0.0, 40.0, True, "m/s"),
-    "bottomed_thickness_m": (0.0, 0.5, False, "m"),
-    "seed": (0.0, 2.0**63, False, ""),
-}
-"""The range of each value a plant says of itself (checked before any run: a period of 1e-12 s or an end at
-1e9 s would make a run's tables of astronomical size)."""
+def _plant_ranges() -> dict[str, dict[str, Any]]:
+    """The range of each value a plant says of itself: the embedded model's own field's, where it has one.
+
+    Checked before any run: a period of 1e-12 s or an end at 1e9 s would make a run's tables of astronomical size.
+    """
+    import dataclasses
+
+    from ..crash.parameters import AirbagParams, GasParams, OccupantParams, SimulationSettings
+    from ..crash.pulse import AnalyticPulse
+
+    def of(cls: type, name: str) -> dict[str, Any]:
+        return dict(next(f.metadata for f in dataclasses.fields(cls) if f.name == name))
+
+    positive = {"low": 0.0, "low_open": True, "high": None}
+    return {
+        "control_dt_s": of(SimulationSettings, "control_dt_s"),
+        "end_time_s": of(SimulationSettings, "end_time_s"),
+        "vent_reference_m2": positive,
+        "ambient_pressure_pa": of(GasParams, "ambient_pressure_pa"),
+        "initial_head_wheel_distance_m": positive,
+        "impact_speed_mps": of(AnalyticPulse, "impact_speed_mps"),
+        "bottomed_thickness_m": of(AirbagParams, "compressed_thickness_m"),
+        "seed": {"low": 0.0, "high": None, "integer": True},
+        "thorax_travel_m": of(OccupantParams, "thorax_travel_m"),  # NaN: the plant does not say
+    }
 
 
 def _check_plant_values(values: dict[str, float], where: str) -> None:
-    """Refuse, in one line, a plant value outside its range (:data:`_PLANT_RANGES`)."""
-    for name, (low, high, low_open, unit) in _PLANT_RANGES.items():
+    """Refuse, in one line, a plant value outside its range (:func:`_plant_ranges`)."""
+    for name, meta in _plant_ranges().items():
         value = values.get(name)
-        if value is None:
+        if value is None or (name == "thorax_travel_m" and math.isnan(value)):
             continue
-        above = value > low if low_open else value >= low
-        if not (math.isfinite(value) and above and value <= high):
-            bracket = "(" if low_open else "["
-            raise InputFileError(
-                f"{where}: {name} = {value!r}: must be a finite number in {bracket}{low:g}, {high:g}] {unit}".rstrip()
-            )
-    if values.get("seed") is not None and float(values["seed"]) != int(values["seed"]):
-        raise InputFileError(f"{where}: seed = {values['seed']!r}: must be a whole number")
-    travel = values.get("thorax_travel_m")
-    if travel is not None and not math.isnan(travel) and not (math.isfinite(travel) and 0.0 < travel <= 0.5):
-        raise InputFileError(f"{where}: thorax_travel_m = {travel!r}: must be a finite number in (0, 0.5] m, or NaN")
+        whole = not meta.get("integer") or (math.isfinite(value) and float(value) == int(value))
+        if out_of_range(value, meta) or not whole:
+            raise InputFileError(f"{where}: {name} = {value!r}: must be {describe_range(meta)}")
 
 
 def _one_line(message: object) -> str:

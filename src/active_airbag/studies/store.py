@@ -79,7 +79,7 @@ class StudyStore:
 
     def _keys(self, parts: list[Path]) -> set[str]:
         keys: set[str] = set()
-        for _part, table in _read_parts(parts, self.schema.names, "to resume"):
+        for _part, table in _read_parts(parts, self.schema.names, "to resume", keys_only=True):
             keys.update(table.column("run_key").to_pylist())
         return keys
 
@@ -116,8 +116,11 @@ class StudyStore:
         return write_owned(self.folder, STUDY_JSON, text.encode("utf-8"), option="study.json")
 
 
-def _read_parts(parts: list[Path], columns: list[str] | None, remedy: str) -> list[tuple[Path, Any]]:
-    """Each part as a table, checked: readable, with a study's columns, and no run in two parts.
+def _read_parts(
+    parts: list[Path], columns: list[str] | None, remedy: str, *, keys_only: bool = False
+) -> list[tuple[Path, Any]]:
+    """Each part as a table (its run keys alone with ``keys_only``), checked: readable, with a study's columns
+    (``columns``, or the run key and status), and no run in two parts.
 
     A damaged or foreign part, or one that repeats another's runs (a copied part), is named in one line.
     """
@@ -127,11 +130,12 @@ def _read_parts(parts: list[Path], columns: list[str] | None, remedy: str) -> li
     seen: dict[str, Path] = {}
     for part in parts:
         try:
-            table = pq.read_table(part)
+            names = pq.read_schema(part).names
+            table = pq.read_table(part, columns=["run_key"] if keys_only and "run_key" in names else None)
         except Exception as exc:  # pyarrow raises several kinds for a damaged file
             reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
             raise InputFileError(f"part {str(part)!r} cannot be read ({reason}); remove it {remedy}") from None
-        missing = [c for c in (columns or ["run_key", "status"]) if c not in table.column_names]
+        missing = [c for c in (columns or ["run_key", "status"]) if c not in names]
         if missing:
             raise InputFileError(
                 f"part {str(part)!r} is not a part of this study (no {', '.join(missing[:3])}); remove it {remedy}"
