@@ -308,8 +308,9 @@ def rise_rate(time_s: np.ndarray, signal: np.ndarray) -> float | None:
     return float(y[i10] - y[i10 - 1]) / float(time_s[i10] - time_s[i10 - 1])  # a jump within one sample
 
 
-def injury_table(result: SimulationResult) -> InjuryTable:
-    """The injury table of ``result`` with the limits of its plant's dummy."""
+def injury_table(result: SimulationResult, *, struck: dict[str, Strike | None] | None = None) -> InjuryTable:
+    """The injury table of ``result`` with the limits of its plant's dummy (``struck``: its :func:`strikes`,
+    when already at hand)."""
     limits = limits_for(result.info.dummy)
     t = result.time_s
     tension = _peak(result, Output.NECK_TENSION)
@@ -331,7 +332,7 @@ def injury_table(result: SimulationResult) -> InjuryTable:
         femur_loading_rate_n_per_s=None if knee is None else rise_rate(t, 0.5 * result.output(Output.KNEE_FORCE)),
         shoulder_belt_n=_peak(result, Output.SHOULDER_BELT_FORCE),
         lap_belt_n=_peak(result, Output.LAP_BELT_FORCE),
-        bottoming_out=any(s is not None and s.through_bag for s in strikes(result).values()),
+        bottoming_out=any(s is not None and s.through_bag for s in (struck or strikes(result)).values()),
         chest_deflection_at_travel=bool(
             travel is not None and deflection is not None and deflection >= travel * (1.0 - 1e-9)
         ),
@@ -409,5 +410,5 @@ def summarize(result: SimulationResult) -> CrashSummary:
         peak_bag_pressure_pa=float(np.max(loading)),
         breakout_pressure_pa=float(np.max(deploying)),
         max_head_excursion_m=float(np.max(result.output(Output.HEAD_X) - result.output(Output.HEAD_X)[0])),
-        injury=injury_table(result),
+        injury=injury_table(result, struck=struck),
     )
