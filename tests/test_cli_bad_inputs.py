@@ -2,14 +2,13 @@
 
 Every case ends with one line on stderr and exit status 2 (or, where the
 input is legal but doubtful, a one-line warning and exit 0), no traceback,
-and no file of the user's replaced or written through a link. The cases
-marked ``console`` run through the real console script, concurrently (one
-subprocess each: a full disk on stdout, the report's folder rules, links,
-the rerun after an interrupt); the others call the command's ``main`` in this
-process, one after the other, with the folder as working directory and
-stdout and stderr captured (an exception that escapes ``main`` is printed as
-the interpreter would, so a traceback still fails the case). All are checked
-one by one.
+and no file of the user's replaced or written through a link. The case
+marked ``stdout_full`` runs the real console script with its standard output
+on a full disk, in a subprocess beside the others; the others call the
+command's ``main`` in this process, one after the other, with the folder as
+working directory and stdout and stderr captured (an exception that escapes
+``main`` is printed as the interpreter would, so a traceback still fails the
+case). All are checked one by one.
 """
 
 from __future__ import annotations
@@ -53,7 +52,6 @@ class Case:
     absent: tuple[str, ...] = ()
     stdout_full: bool = False
     check: Callable[[Path, subprocess.CompletedProcess[str]], None] | None = field(default=None)
-    console: bool = False
 
 
 def _user_file(name: str, folder_name: str = "out") -> Callable[[Path], None]:
@@ -75,8 +73,8 @@ def _dangling(link: str) -> Callable[[Path], None]:
 def _reexport_gives_same_pulse(folder: Path, done: subprocess.CompletedProcess[str]) -> None:
     exported = (folder / "out" / "x.toml").read_text()
     assert 'path = "../sub/p.csv"' in exported
-    again = subprocess.run([AIRBAG, "simulate", "--json", "--scenario", "out/x.toml"], cwd=folder, capture_output=True)
-    first = subprocess.run([AIRBAG, "simulate", "--json", "--scenario", "sub/s.toml"], cwd=folder, capture_output=True)
+    again = _in_process(("simulate", "--json", "--scenario", "out/x.toml"), folder)
+    first = _in_process(("simulate", "--json", "--scenario", "sub/s.toml"), folder)
     assert again.returncode == 0 and json.loads(again.stdout)["hic36"] == json.loads(first.stdout)["hic36"]
 
 
@@ -109,7 +107,6 @@ CASES: dict[str, Case] = {
         "summary.json",
         lambda f: (_user_file("summary.json")(f), (f / "out" / "report.html").write_text("the user's own")),
         untouched=("out/summary.json", "out/report.html"),
-        console=True,
     ),
     "force-user-figure": Case(  # the same output-folder rule as reproduce's figures, at the cost of one crash
         ("simulate", "--out", "out", "--force"),
@@ -122,7 +119,6 @@ CASES: dict[str, Case] = {
         "timeseries.csv",
         _dangling("timeseries.csv"),
         absent=("victim",),
-        console=True,
     ),
     "identify-order-zero": Case(("identify", "--order", "0"), "fixed_order.order = 0: must be an integer in [1, inf)"),
     "reference-scale-huge": Case(("simulate", "--reference-scale", "1e9"), "--reference-scale: '1e9': must be a"),
@@ -319,7 +315,6 @@ CASES: dict[str, Case] = {
         _interrupted_report,
         status=0,
         check=_rerun_works,
-        console=True,
     ),
     "failed-reproduce-leaves-no-folder": Case(
         ("reproduce", "--out", "report", "--scenario", "s.toml"),
@@ -361,16 +356,14 @@ def _run(item: tuple[str, Case], root: Path) -> tuple[Path, subprocess.Completed
     folder.mkdir()
     case.setup(folder)
     before = {rel: (folder / rel).read_bytes() for rel in case.untouched}
-    env = {k: v for k, v in os.environ.items() if k != "COLUMNS"}
-    if not (case.console or case.stdout_full):
-        done = _in_process(case.argv, folder)
-    elif case.stdout_full:
+    if case.stdout_full:
+        env = {k: v for k, v in os.environ.items() if k != "COLUMNS"}
         with open("/dev/full", "w") as full:
             done = subprocess.run(
                 [AIRBAG, *case.argv], cwd=folder, stdout=full, stderr=subprocess.PIPE, text=True, env=env
             )
     else:
-        done = subprocess.run([AIRBAG, *case.argv], cwd=folder, capture_output=True, text=True, env=env)
+        done = _in_process(case.argv, folder)
     for rel, data in before.items():
         assert (folder / rel).read_bytes() == data, f"{name}: {rel} was changed"
     return folder, done
@@ -379,8 +372,8 @@ def _run(item: tuple[str, Case], root: Path) -> tuple[Path, subprocess.Completed
 @pytest.fixture(scope="module")
 def outcomes(tmp_path_factory):
     root = tmp_path_factory.mktemp("bad-inputs")
-    console = {k: c for k, c in CASES.items() if c.console or c.stdout_full}
-    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+    console = {k: c for k, c in CASES.items() if c.stdout_full}
+    with ThreadPoolExecutor(max_workers=len(console)) as pool:
         pending = pool.map(lambda item: _run(item, root), console.items())  # meanwhile, the others here
         here = {name: _run((name, case), root) for name, case in CASES.items() if name not in console}
         results = dict(zip(console, pending, strict=True))
@@ -412,9 +405,7 @@ def test_bad_input_gives_one_line(outcomes, name):
 
 def test_the_json_carries_the_warnings(outcomes):
     folder, _ = outcomes["inputs-in-ms"]
-    done = subprocess.run(
-        [AIRBAG, "simulate", "--inputs", "in.csv", "--json"], cwd=folder, capture_output=True, text=True
-    )
+    done = _in_process(("simulate", "--inputs", "in.csv", "--json"), folder)
     assert done.returncode == 0
     assert any("only 1 of the 3 rows" in w for w in json.loads(done.stdout)["warnings"])
 

@@ -2,16 +2,11 @@
 
 import json
 import os
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
 from active_airbag.errors import InputFileError
 from active_airbag.outputs import MANIFEST, STAGING_PREFIX, OutputFolder, file_digest, write_file
-
-AIRBAG = Path(sys.executable).parent / "airbag"
 
 
 def _write(folder, names, text="new", **options):
@@ -147,54 +142,6 @@ def test_write_file_is_atomic_and_refuses_links_folders_and_missing_parents(tmp_
     with pytest.raises(InputFileError, match="does not exist"):
         write_file(tmp_path / "nodir" / "x.toml", b"", overwrite=False)
     assert sorted(q.name for q in tmp_path.iterdir()) == ["l.toml", "s.toml"]  # no temporary file left
-
-
-def _airbag(*argv, cwd, stdout=subprocess.PIPE):
-    return subprocess.run([str(AIRBAG), *argv], cwd=cwd, stdout=stdout, stderr=subprocess.PIPE, text=True)
-
-
-def _one_line_error(done):
-    assert done.returncode == 2
-    lines = done.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("airbag: error: ") and "Traceback" not in done.stderr
-    return lines[0]
-
-
-@pytest.mark.slow
-def test_cli_never_writes_through_a_dangling_link(tmp_path):
-    out = tmp_path / "run"
-    out.mkdir()
-    (out / "timeseries.csv").symlink_to(tmp_path / "victim.csv")
-    line = _one_line_error(_airbag("simulate", "--out", "run", "--force", cwd=tmp_path))
-    assert "timeseries.csv" in line
-    assert not (tmp_path / "victim.csv").exists()
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize(
-    ("argv", "expected"),
-    [
-        (("simulate", "--out", ""), "must name a folder"),
-        (("export-scenario", "nodir/x.toml"), "does not exist"),
-        (("export-scenario", "."), "is a folder"),
-        (("simulate", "--out", "dangling"), "symbolic link"),
-        (("simulate", "--out", "afile/sub"), "cannot be created"),
-    ],
-)
-def test_cli_output_places_give_one_line(tmp_path, argv, expected):
-    (tmp_path / "dangling").symlink_to(tmp_path / "nowhere")
-    (tmp_path / "afile").write_text("x")
-    assert expected in _one_line_error(_airbag(*argv, cwd=tmp_path))
-    assert not (tmp_path / "nowhere").exists()
-
-
-@pytest.mark.slow
-def test_cli_full_disk_on_stdout_gives_one_line(tmp_path):
-    if not Path("/dev/full").exists():
-        pytest.skip("no /dev/full here")
-    with open("/dev/full", "w") as full:
-        done = _airbag("simulate", cwd=tmp_path, stdout=full)
-    assert "standard output" in _one_line_error(done)
 
 
 def test_permission_denied_gives_one_line(tmp_path, monkeypatch, capsys):

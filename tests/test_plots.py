@@ -62,21 +62,13 @@ def test_render_figures_refuses_duplicate_names(tmp_path):
         render_figures([job, job], tmp_path)
 
 
-def test_importing_the_figures_leaves_matplotlib_alone():
+def test_importing_and_drawing_the_figures_leaves_matplotlib_alone():
+    """No backend is chosen on import, nor by the study report's heatmaps and ratio plots (Figure objects, not
+    pyplot): a notebook keeps its backend. In a fresh process, the one place the backend is still unset."""
     code = (
         "import matplotlib, active_airbag.report, active_airbag.plots, active_airbag.sysid.plots; "
-        "print(matplotlib.rcParams._get_backend_or_none())"
-    )
-    env_code = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, check=True, env={"PATH": "/usr/bin:/bin"}
-    )
-    assert env_code.stdout.strip() == "None"  # no backend chosen on import
-
-
-def test_a_study_report_draws_without_choosing_a_backend():
-    """The study report's heatmaps and ratio plots use Figure objects, not pyplot: a notebook keeps its backend."""
-    code = (
-        "import matplotlib; from active_airbag.studies import report as r; "
+        "print(matplotlib.rcParams._get_backend_or_none()); "
+        "from active_airbag.studies import report as r; "
         "row = dict(occupant='hiii-50m', seat='mid', impact_speed_kmh=56.0, hic36=500.0, wheel_contact=False, "
         "bottoming_out=False, **{c: 0.5 for c in r.RATIOS}); "
         "png = r._heatmaps([row], 'hic36', 'HIC36', '{:.0f}', 1.0) + r._ratios([row]); "
@@ -85,4 +77,4 @@ def test_a_study_report_draws_without_choosing_a_backend():
     done = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, env={"PATH": "/usr/bin:/bin"}
     )
-    assert done.stdout.split() == ["True", "None"]
+    assert done.stdout.split() == ["None", "True", "None"]

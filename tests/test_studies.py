@@ -170,15 +170,17 @@ def test_a_killed_worker_costs_no_row(tmp_path, dask_scheduler):
 
 
 @pytest.mark.slow
-def test_ctrl_c_keeps_the_finished_rows_and_resume_finishes(tmp_path):
+@pytest.mark.xdist_group("dask-cluster")  # one test process starts the shared cluster
+def test_ctrl_c_keeps_the_finished_rows_and_resume_finishes(tmp_path, dask_scheduler):
+    """Ctrl-C in ``airbag sweep`` (a user's own process, on a running cluster) keeps the finished batches."""
     study = _study(
         tmp_path,
-        'batch_size = 10\n[axes]\noccupant = ["hiii-5f", "hiii-95m"]\n[sample]\nn = 60\nseed = 2\n'
+        'batch_size = 4\n[axes]\noccupant = ["hiii-5f", "hiii-95m"]\n[sample]\nn = 60\nseed = 2\n'
         "[sample.ranges]\nimpact_speed_kmh = [32, 64]\n",
     )
     out = tmp_path / "o"
     proc = subprocess.Popen(
-        [AIRBAG, "sweep", str(study), "--out", str(out), "--workers", "2"],
+        [AIRBAG, "sweep", str(study), "--out", str(out), "--scheduler", dask_scheduler],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

@@ -91,7 +91,6 @@ FEMUR_RATE_BAND_N_PER_S = (125.0e3, 500.0e3)
 """Femur loading rate within a factor 2 of the FMVSS 208 and NCAP tests' median, about 250 N/ms (Rupp et al.) [N/s]."""
 
 
-
 def build(base, z):
     """The scenario with the knobs at normalised positions ``z`` in [0, 1]."""
     groups: dict[str, dict[str, float]] = {}

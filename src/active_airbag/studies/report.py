@@ -27,6 +27,7 @@ from ..crash.occupants import OCCUPANTS
 from ..crash.parameters import SEAT_POSITIONS
 from ..errors import InputFileError
 from ..outputs import owned_or_absent, write_owned
+from ..plots import Margins, new_figure
 from .store import REPORT, STUDY_JSON, read_results
 
 __all__ = ["write_envelope_report"]
@@ -51,16 +52,26 @@ def _worst(values: list[float | None], column: str) -> float:
     return min(finite) if column == "min_head_wheel_distance_m" else max(finite)
 
 
-def _heatmaps(rows: list[dict[str, Any]], column: str, title: str, fmt: str, scale: float) -> bytes:
-    from matplotlib.figure import Figure  # no pyplot: the caller's backend stays as it is
+_HEATMAP_MARGINS = Margins(left=0.75, right=1.25, bottom=0.6, top=0.75, wspace=0.3)
+_RATIO_MARGINS = Margins(left=0.75, right=0.15, bottom=0.6, top=0.35, wspace=0.25)
+"""Space around the study report's axes [inches]: fixed, so that a figure is drawn once (no tight bounding box)."""
 
+
+def _png(fig: Any) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90)
+    return buf.getvalue()
+
+
+def _heatmaps(rows: list[dict[str, Any]], column: str, title: str, fmt: str, scale: float) -> bytes:
     occupants = [o for o in OCCUPANTS if any(r["occupant"] == o for r in rows)]
     seats = [s for s in SEAT_POSITIONS if any(r["seat"] == s for r in rows)] + sorted(
         {r["seat"] for r in rows if r["seat"] not in SEAT_POSITIONS and r["seat"] is not None}
     )
     speeds = sorted({r["impact_speed_kmh"] for r in rows if r["impact_speed_kmh"] is not None})
-    fig = Figure(figsize=(4.2 * len(occupants), 0.9 + 0.7 * len(seats)))
-    axes = fig.subplots(1, len(occupants), squeeze=False)
+    m = _HEATMAP_MARGINS
+    height = m.top + m.bottom + 0.7 * max(len(seats), 1)
+    fig, axes = new_figure(m.left + m.right + 3.4 * len(occupants), height, 1, len(occupants), margins=m)
     grids = []
     for occ in occupants:
         grid = np.full((len(seats), len(speeds)), np.nan)
@@ -86,18 +97,20 @@ def _heatmaps(rows: list[dict[str, Any]], column: str, title: str, fmt: str, sca
         ax.set_yticks(range(len(seats)), seats if ax is axes[0][0] else [])
         ax.set_xlabel("impact speed [km/h]")
         ax.set_title(occ)
-    fig.colorbar(im, ax=axes[0].tolist(), shrink=0.9, label=title)
-    fig.suptitle(f"{title} (X: a strike through the bag, on the wheel or bottomed out)", y=1.04)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")
-    return buf.getvalue()
+    right = axes[0][-1].get_position()
+    bar = fig.add_axes((right.x1 + 0.2 / fig.get_figwidth(), right.y0, 0.15 / fig.get_figwidth(), right.height))
+    fig.colorbar(im, cax=bar, label=title)
+    fig.suptitle(f"{title} (X: a strike through the bag, on the wheel or bottomed out)", y=1.0 - 0.08 / height)
+    return _png(fig)
 
 
 def _ratios(rows: list[dict[str, Any]]) -> bytes:
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(3.4 * len(RATIOS), 3.2))
-    axes = fig.subplots(1, len(RATIOS), sharey=True)
+    m = _RATIO_MARGINS
+    fig, axes2 = new_figure(m.left + m.right + 2.9 * len(RATIOS), 3.2, 1, len(RATIOS), margins=m)
+    axes = axes2[0]
+    for ax in axes[1:]:
+        ax.sharey(axes[0])
+        ax.tick_params(labelleft=False)
     colors = {o: c for o, c in zip(OCCUPANTS, ("tab:red", "tab:blue", "tab:green"), strict=True)}
     for ax, column in zip(axes, RATIOS, strict=True):
         for occ, color in colors.items():
@@ -112,9 +125,7 @@ def _ratios(rows: list[dict[str, Any]]) -> bytes:
         ax.set_xlabel("impact speed [km/h]")
     axes[0].set_ylabel("criterion / the dummy's limit")
     axes[0].legend(fontsize=7)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")
-    return buf.getvalue()
+    return _png(fig)
 
 
 def _group(row: dict[str, Any]) -> str:
