@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import os
 import signal
 import subprocess
 import sys
@@ -146,21 +147,20 @@ def test_envelope_v1_on_a_local_cluster(tmp_path, open_in_chromium, capsys, dask
 @pytest.mark.slow
 @pytest.mark.xdist_group("dask-cluster")  # one test process starts the shared cluster
 def test_a_killed_worker_costs_no_row(tmp_path, dask_scheduler):
-    import psutil
+    from distributed import Client
 
     spec = load_study(
         _study(tmp_path, 'batch_size = 4\n[axes]\n"airbag.depth_m" = {start = 0.33, stop = 0.40, num = 100}\n')
     )
     killed = []
+    with Client(dask_scheduler) as client:
+        worker_pids = sorted(client.run(os.getpid).values())
 
     def kill_one(done, failed, total, elapsed):
         if killed or done < 8:
             return
-        children = psutil.Process().children(recursive=True)
-        victims = [p for p in children if any("spawn_main" in part for part in p.cmdline())]
-        if victims:  # a worker process (its nanny, in this process, starts a new one)
-            victims[0].send_signal(signal.SIGKILL)
-            killed.append(victims[0].pid)
+        os.kill(worker_pids[0], signal.SIGKILL)  # a worker process (its nanny, in this process, starts a new one)
+        killed.append(worker_pids[0])
 
     outcome = run_study(spec, str(tmp_path / "o"), scheduler=dask_scheduler, progress=kill_one)
     assert killed, "no worker was killed"

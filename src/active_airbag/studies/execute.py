@@ -112,20 +112,67 @@ def worker_config(*, fmu: bool) -> Any:
 
     An FMU run starts a process of its own (:class:`~active_airbag.fmi.FmuRun`),
     which a daemonic worker may not; the workers' malloc settings
-    (:data:`WORKER_MALLOC`) and no profiler, for speed. A nanny reads the
-    settings whenever it (re)starts its worker, so they must hold for the
-    cluster's whole life.
+    (:data:`WORKER_MALLOC`), no profiler and fewer wake-ups
+    (:data:`WORKER_QUIET`), for speed; where processes can fork, workers
+    forked from a server that holds the runner (:data:`WORKER_PRELOAD`). A
+    nanny reads the settings whenever it (re)starts its worker, so they must
+    hold for the cluster's whole life.
     """
     import dask
     import distributed  # noqa: F401  (its defaults in the config first: leaving the context restores only them)
 
+    forkserver = _forkserver_with_the_runner()
     return dask.config.set(
         {
             "distributed.worker.daemon": not fmu,
             "distributed.worker.profile.enabled": False,  # its stack sampling every 10 ms costs 2 % of a run
+            **WORKER_QUIET,
             **{f"distributed.nanny.pre-spawn-environ.{k}": v for k, v in WORKER_MALLOC.items()},
+            **({"distributed.worker.multiprocessing-method": "forkserver"} if forkserver else {}),
         }
     )
+
+
+WORKER_PRELOAD = ("distributed", "active_airbag.studies._forkserver")
+"""Modules a local cluster's fork server imports once, before it forks the workers (where processes can fork)."""
+
+
+def _forkserver_with_the_runner() -> bool:
+    """Whether the local cluster's workers can come from a fork server that has imported :data:`WORKER_PRELOAD`.
+
+    Each spawned worker would import Dask, numba and the crash model itself
+    (about 2 s of CPU a worker); forked from one server that imported them
+    once, a worker starts in a fraction of that. The preload is set after
+    Dask's own (which imports only Dask's packages) and holds for this
+    process's fork server, started with the first worker.
+    """
+    import multiprocessing
+
+    import dask
+    from distributed.utils import get_mp_context
+
+    from ..parallel import can_fork
+
+    if not (can_fork() and "forkserver" in multiprocessing.get_all_start_methods()):
+        return False
+    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
+        get_mp_context()  # Dask's preload first (once a process), so that this one is not replaced by it
+    multiprocessing.get_context("forkserver").set_forkserver_preload(list(WORKER_PRELOAD))
+    return True
+
+
+WORKER_QUIET = {
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+"""How often a local cluster's processes wake up to watch themselves.
+
+Dask's defaults (an event-loop tick every 20 ms, a system monitor every
+500 ms, a memory check every 100 ms, in the scheduler, each nanny and each
+worker) keep an idle cluster of two workers at 10-15 % of a core, measured
+here, taken from the runs while a study is on. The memory limit is still
+checked every second; nothing else reads these (no dashboard)."""
 
 
 WORKER_MALLOC = {"MALLOC_TRIM_THRESHOLD_": 1 << 28, "MALLOC_MMAP_THRESHOLD_": 1 << 25}

@@ -1,0 +1,25 @@
+"""What a local cluster's fork server holds before it forks the workers: the study runner, its crash compiled.
+
+Imported once, by the fork server (:data:`~active_airbag.studies.execute.WORKER_PRELOAD`):
+it imports the runner and runs one short crash of the built-in scenario, which
+loads the crash model's compiled kernels from numba's cache. Each worker
+forked from the server then starts with them in memory instead of importing
+and loading them itself (about 2 s of CPU a worker).
+"""
+
+from __future__ import annotations
+
+from . import rows  # noqa: F401  (the runner a worker unpickles its tasks into)
+
+
+def _load_the_crash_kernels() -> None:
+    from ..crash.model import CrashModel
+    from ..scenarios import DEFAULT_SCENARIO, get_scenario
+
+    CrashModel(get_scenario(DEFAULT_SCENARIO)).simulate(end_time_s=0.002)
+
+
+try:
+    _load_the_crash_kernels()
+except Exception:  # a head start only: a worker that lacks it loads the kernels itself)
+    pass
