@@ -8,6 +8,7 @@ import pytest
 
 from active_airbag.controllers import (
     BackCalculation,
+    DesignCriteria,
     DiscreteController,
     IntegratorReset,
     LoopShapingController,
@@ -148,3 +149,62 @@ def test_single_input_loops_reproduce_the_thesis_outcome(crash):
         linearisation_s=0.06,
     )
     assert lti.tracking_in_band_percent > 80.0
+
+
+def _stable_with_gain(loop, k):
+    return bool(np.all(np.real(control.poles(control.feedback(k * loop, 1))) < 0))
+
+
+def test_a_conditionally_stable_loop_has_both_gain_margins_and_the_poles_agree():
+    """L = (s+1)^2 (s+2) / (s^3 (s/30+1)^3): stable only for gain factors between the two margins."""
+    s = control.tf("s")
+    loop = (s + 1) ** 2 * (s + 2) / (s**3 * (s / 30 + 1) ** 3)
+    m = loop_margins(control.tf([1.0], [1.0]), loop)
+    assert m.stable and m.conditionally_stable
+    low, high = m.gain_reduction_margin, m.gain_margin
+    assert 0.0 < low < 1.0 < high < math.inf
+    for k, stable in ((0.98 * low, False), (1.02 * low, True), (0.98 * high, True), (1.02 * high, False)):
+        assert _stable_with_gain(loop, k) == stable, k
+    gms, _, _, _, _, _ = control.stability_margins(loop, returnall=True)  # python-control: both crossings
+    assert sorted(np.atleast_1d(gms)) == pytest.approx([low, high], rel=1e-6)
+    assert not any("conditionally stable" in u for u in m.unmet(DesignCriteria()))  # gain may halve: x0.127
+    weak = loop_margins(control.tf([0.2], [1.0]), loop)  # five times less gain: unstable at x0.63 of it
+    assert weak.stable and weak.gain_reduction_margin == pytest.approx(5 * low, rel=1e-9)
+    assert any(u.startswith("conditionally stable: unstable at gain x0.633") for u in weak.unmet(DesignCriteria()))
+
+
+def test_a_phase_that_touches_minus_180_without_crossing_is_no_gain_margin():
+    """Phase -179.1 deg at its lowest (10 Hz), |L| = 0.3 there: no crossing, so no gain margin."""
+    s = control.tf("s")
+    loop = 809.0 * (s + 1) * (s / 7495.0 + 1) / (s**2 * (s / 1.5 + 1) * (s / 1e5 + 1))
+    h = np.squeeze(control.frequency_response(loop, [63.6]).complex)
+    assert np.degrees(np.angle(h)) == pytest.approx(-179.1, abs=0.05) and abs(h) == pytest.approx(0.3, rel=0.05)
+    m = loop_margins(control.tf([1.0], [1.0]), loop)
+    assert m.stable and m.gain_margin == math.inf and m.gain_reduction_margin == 0.0
+    assert all(_stable_with_gain(loop, k) for k in (0.1, 1.0, 10.0, 100.0))
+    assert m.phase_margin_deg == pytest.approx(control.stability_margins(loop)[1], rel=1e-6)
+
+
+def test_the_shipped_designs_margins_agree_with_python_control_and_the_poles(crash):
+    """Every operating-point model of the default design: PM at |L| = 1 as python-control has it there; each
+    critical gain as python-control's, checked by the closed-loop poles either side of it."""
+    from active_airbag.workflow import design_inputs
+
+    model, baseline, _ = crash
+    designs = design_inputs(model, ["inflator", "vent"], baseline=baseline)
+    for design in designs.values():
+        c = design.design.controller.transfer_function()
+        for plant, m in zip(design.plants, design.design.margins, strict=True):
+            loop = control.series(plant, c)
+            gms, pms, _, _, wc, _ = control.stability_margins(loop, returnall=True)
+            at_one = [
+                pm
+                for pm, w in zip(np.atleast_1d(pms), np.atleast_1d(wc), strict=True)
+                if abs(abs(np.squeeze(control.frequency_response(loop, [w]).complex)) - 1.0) < 1e-6
+            ]
+            assert m.phase_margin_deg == pytest.approx(min(at_one, default=math.inf), rel=1e-6)
+            assert m.stable == _stable_with_gain(loop, 1.0)
+            for k in (m.gain_margin, m.gain_reduction_margin):
+                if 0.0 < k < math.inf:
+                    assert min(abs(np.atleast_1d(gms) / k - 1.0)) < 1e-6
+                    assert _stable_with_gain(loop, 0.99 * k) != _stable_with_gain(loop, 1.01 * k)

@@ -1,7 +1,7 @@
 """Controller blocks and their design: loop-shaping, discretisation, strategies, monitor, margins, tuning."""
 
 from .discrete import BackCalculation, DiscreteController, IntegratorReset, NoAntiWindup
-from .loopshaping import DesignCriteria, LoopMargins, LoopShapingController, loop_margins
+from .loopshaping import DesignCriteria, GridMargins, LoopMargins, LoopShapingController, grid_margins, loop_margins
 from .sampled import sampled_loop, sampled_loop_margins
 from .strategies import ErrorSwitching, InflatorOnly, OutputSwitching, Parallel, VentOnly
 from .tuning import ControllerDesign, evaluate_design, gain_for_bandwidth, tune
@@ -12,6 +12,7 @@ __all__ = [
     "DesignCriteria",
     "DiscreteController",
     "ErrorSwitching",
+    "GridMargins",
     "InflatorOnly",
     "IntegratorReset",
     "LoopMargins",
@@ -22,6 +23,7 @@ __all__ = [
     "VentOnly",
     "evaluate_design",
     "gain_for_bandwidth",
+    "grid_margins",
     "loop_margins",
     "sampled_loop",
     "sampled_loop_margins",

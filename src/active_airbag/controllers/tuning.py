@@ -27,6 +27,7 @@ from .loopshaping import (
     LoopShapingController,
     _crossings,
     bandwidth_hz,
+    grid_margins,
     loop_margins,
 )
 from .sampled import sampled_loop_margins, sampled_plant_response
@@ -196,6 +197,8 @@ def _margins_json(tau: float, m: LoopMargins, label: str | None = None) -> dict[
         "tau_ms": round(tau * 1e3, 3),
         "stable": m.stable,
         "gain_margin": num(m.gain_margin),
+        "gain_reduction_margin": num(m.gain_reduction_margin),
+        "conditionally_stable": m.conditionally_stable,
         "phase_margin_deg": num(m.phase_margin_deg),
         "sensitivity_peak_db": num(m.sensitivity_peak_db),
         "s_max_below_30hz_db": num(m.s_max_below_low_db),
@@ -249,6 +252,7 @@ def _violation(design: ControllerDesign) -> tuple[int, float]:
     for m in (*design.margins, *design.discrete_margins):
         total += (
             max(0.0, crit.min_gain_margin - m.gain_margin)
+            + max(0.0, crit.min_gain_margin * m.gain_reduction_margin - 1.0)
             + max(0.0, crit.min_phase_margin_deg - m.phase_margin_deg) / 10
         )
         total += max(0.0, m.sensitivity_peak_db - crit.max_sensitivity_db)
@@ -259,27 +263,20 @@ def _violation(design: ControllerDesign) -> tuple[int, float]:
 
 
 def _loop_key(loops: Sequence[np.ndarray], frequencies_hz: np.ndarray, crit: DesignCriteria) -> tuple[int, float]:
-    """Misses and their size for PM (at every gain crossing), GM (at every phase crossing of -180 deg), the |S|
-    peak and |S| below the low-frequency limit, from loop responses on ``frequencies_hz``."""
+    """Misses and their size for the margins (:func:`~.loopshaping.grid_margins`: PM at every gain crossing, the
+    increase and reduction gain margins), the |S| peak and |S| below the low-frequency limit, from loop
+    responses on ``frequencies_hz``."""
     low = frequencies_hz <= crit.low_frequency_hz
     misses, size = 0, 0.0
     for loop in loops:
-        mag, phase = np.abs(loop), np.unwrap(np.angle(loop))
+        grid = grid_margins(frequencies_hz, loop)
         s_db = -20 * np.log10(np.abs(1 + loop))
-        up = mag >= 1.0
-        gain_x = np.nonzero(up[:-1] != up[1:])[0]
-        pm = min(
-            (180.0 + np.degrees(phase[i]) % 360.0 - 360.0 * (np.degrees(phase[i]) % 360.0 > 180.0) for i in gain_x),
-            default=180.0,
-        )
-        wrapped = (np.degrees(phase) + 180.0) % 360.0 - 180.0
-        cross180 = np.nonzero(np.abs(np.diff(np.sign(np.sin(np.radians(wrapped))))) > 0)[0]
-        gms = [1.0 / mag[i] for i in cross180 if abs(abs(wrapped[i]) - 180.0) < 10.0]
-        gm = min(gms, default=math.inf)
+        pm, gm, reduction = grid.phase_margin_deg, grid.gain_margin, grid.gain_reduction_margin
         for bad, amount in (
-            (gain_x.size == 0, NO_CROSSOVER_PENALTY),  # |L| never reaches 1 on the grid: the loop does nothing
+            (not grid.crossings_hz, NO_CROSSOVER_PENALTY),  # |L| never reaches 1 on the grid: the loop does nothing
             (pm < crit.min_phase_margin_deg, (crit.min_phase_margin_deg - pm) / 10.0),
             (gm < crit.min_gain_margin, crit.min_gain_margin - gm),
+            (reduction > 1.0 / crit.min_gain_margin, crit.min_gain_margin * reduction - 1.0),
             (np.max(s_db) > crit.max_sensitivity_db, np.max(s_db) - crit.max_sensitivity_db),
             (
                 np.max(s_db[low]) > crit.max_low_frequency_sensitivity_db,
