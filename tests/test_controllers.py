@@ -170,7 +170,9 @@ def test_a_conditionally_stable_loop_has_both_gain_margins_and_the_poles_agree()
     assert not any("conditionally stable" in u for u in m.unmet(DesignCriteria()))  # gain may halve: x0.127
     weak = loop_margins(control.tf([0.2], [1.0]), loop)  # five times less gain: unstable at x0.63 of it
     assert weak.stable and weak.gain_reduction_margin == pytest.approx(5 * low, rel=1e-9)
-    assert any(u.startswith("conditionally stable: unstable at gain x0.633") for u in weak.unmet(DesignCriteria()))
+    assert any(
+        u.startswith(f"conditionally stable: unstable at gain x{5 * low:.3g}") for u in weak.unmet(DesignCriteria())
+    )
 
 
 def test_a_phase_that_touches_minus_180_without_crossing_is_no_gain_margin():

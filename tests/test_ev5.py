@@ -114,11 +114,17 @@ def test_bad_tests_give_one_clear_error(tmp_path, options, curve, message):
         ev5_pulse(tmp_path / "test", curve)
 
 
+def _curve_with_line(folder, index, text):
+    """The test's acceleration curve with its line ``index`` (from 0) replaced by ``text``; the curve's path."""
+    curve = folder / "v09999.002"
+    lines = curve.read_text().splitlines()
+    curve.write_text("\n".join([*lines[:index], text, *lines[index + 1 :]]) + "\n")
+    return curve
+
+
 def test_broken_curve_files_and_missing_tests_are_refused(tmp_path):
     _make_test(tmp_path / "test")
-    curve = tmp_path / "test" / "v09999.002"
-    lines = curve.read_text().splitlines()
-    curve.write_text("\n".join([*lines[:10], "1.0E-03 oops", *lines[11:]]) + "\n")
+    curve = _curve_with_line(tmp_path / "test", 10, "1.0E-03 oops")
     with pytest.raises(InputFileError, match=r"line 11 '1\.0E-03 oops' is not a number"):
         read_ev5(tmp_path / "test")
     curve.unlink()
@@ -199,11 +205,10 @@ def test_bad_specifications_of_value_curves_are_refused_in_one_line(tmp_path, ed
 
 def test_a_curve_value_that_is_not_finite_or_an_absurd_first_time_is_refused(tmp_path):
     _make_test(tmp_path / "test")
-    curve = tmp_path / "test" / "v09999.002"
-    lines = curve.read_text().splitlines()
-    curve.write_text("\n".join([*lines[:4], "1.0E-03 nan", *lines[5:]]) + "\n")
+    _curve_with_line(tmp_path / "test", 4, "1.0E-03 nan")
     with pytest.raises(InputFileError, match=r"line 5 '1\.0E-03 nan' is not a finite number"):
         read_ev5(tmp_path / "test")
-    curve.write_text("\n".join(["1E+300 0.0", *lines[1:]]) + "\n")
+    _make_test(tmp_path / "late")
+    _curve_with_line(tmp_path / "late", 0, "1E+300 0.0")
     with pytest.raises(InputFileError, match=r"first sample at 1e\+300 s: must be a finite time within 10 s"):
-        read_ev5(tmp_path / "test")
+        read_ev5(tmp_path / "late")

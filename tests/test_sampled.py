@@ -147,6 +147,7 @@ def test_a_phase_crossing_python_control_reports_at_0_hz_through_an_integrator_i
     m = sampled_loop_margins(c, plant)
     true_gm = min(g for w, g in reported.items() if w > 0.0)
     assert m.gain_margin == pytest.approx(true_gm) and m.gain_margin > 2.0
+    assert m.gain_reduction_margin == 0.0 and not m.conditionally_stable  # the integrator's pole is no crossing
     dc = loop_margins(control.tf([1.0], [1.0]), control.tf([-0.5], [1.0, 1.0]))  # phase 180 deg at DC, |L(0)| 0.5
     assert dc.gain_margin == pytest.approx(2.0)
 

@@ -191,10 +191,11 @@ def _cmd_design(args: argparse.Namespace) -> int:
             f"\n{name}: k = {c.gain:.5g}, f_i = {c.integrator_hz:g} Hz, f_lpf = {c.lowpass_hz:g} Hz, "
             f"beta = {c.lowpass_damping:g}"
         )
-        print("tau [ms]  GM      PM [deg]  |S|max [dB]  |S|<30Hz [dB]  bandwidth [Hz]")
+        print("tau [ms]  GM up   GM down  PM [deg]  |S|max [dB]  |S|<30Hz [dB]  bandwidth [Hz]")
         for tau, m in zip(d.design.taus_s, d.design.margins, strict=True):
             print(
-                f"{tau * 1e3:8.0f}  {m.gain_margin:6.2f}  {m.phase_margin_deg:8.1f}  {m.sensitivity_peak_db:11.2f}"
+                f"{tau * 1e3:8.0f}  {m.gain_margin:6.2f}  {m.gain_reduction_margin:7.3f}  {m.phase_margin_deg:8.1f}"
+                f"  {m.sensitivity_peak_db:11.2f}"
                 f"  {m.s_max_below_low_db:13.2f}  {', '.join(f'{x:.0f}' for x in m.crossings_hz)}"
             )
         print("unmet: " + ("; ".join(d.design.unmet) if d.design.unmet else "none"))

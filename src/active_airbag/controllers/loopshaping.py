@@ -333,12 +333,20 @@ def grid_margins(
 
 
 def _real_end_values(loop: control.LTI) -> list[complex]:
-    """L at 0 Hz (where finite) and, for a discrete loop, at its Nyquist frequency: where L is real."""
+    """L at 0 Hz and, for a discrete loop, at its Nyquist frequency (where L is real), unless a pole lies there.
+
+    An integrator's pole at s = 0 (z = 1) makes |L| unbounded there, not a
+    crossing; evaluated, it gives a huge finite value for a sampled loop
+    (rounding), which would read as a critical gain of about 1e-13.
+    """
     points = [0.0 if loop.isctime() else 1.0] + ([] if loop.isctime() else [-1.0])
+    poles = np.atleast_1d(control.poles(loop))
     out = []
-    with warnings.catch_warnings():  # an integrator's pole at the point: python-control divides by zero
+    with warnings.catch_warnings():  # python-control divides by zero at a pole
         warnings.simplefilter("ignore", RuntimeWarning)
         for p in points:
+            if poles.size and np.min(np.abs(poles - p)) < 1e-6:
+                continue
             v = complex(np.squeeze(loop(p)))
             if np.isfinite(v):
                 out.append(v)

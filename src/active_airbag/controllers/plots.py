@@ -47,7 +47,9 @@ def write_controller_figure(design: InputDesign, folder: Path) -> Path:
     ax.set_ylabel("|C| [dB]")
     for plant, tau, m in zip(design.plants, design.design.taus_s, design.design.margins, strict=True):
         hl = np.squeeze(control.frequency_response(control.series(plant, c), w).complex)
-        lab = f"{tau * 1e3:g} ms: PM {m.phase_margin_deg:.0f} deg, GM {m.gain_margin:.1f}"
+        lab = f"{tau * 1e3:g} ms: PM {m.phase_margin_deg:.0f} deg, GM {m.gain_margin:.1f}" + (
+            f", unstable below x{m.gain_reduction_margin:.2g}" if m.conditionally_stable else ""
+        )
         axes[0, 1].semilogx(f, 20 * np.log10(np.abs(hl)), label=lab)
         axes[1, 0].semilogx(f, 20 * np.log10(np.abs(1 / (1 + hl))), label=f"{tau * 1e3:g} ms")
         axes[1, 1].plot(hl.real, hl.imag, lw=0.9, label=f"{tau * 1e3:g} ms")
