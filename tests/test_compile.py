@@ -120,3 +120,24 @@ def test_stale_cache_folders_are_pruned_beyond_the_most_recent(tmp_path):
     assert sorted(_compile.prune_stale_caches(current / "numba", keep=0, stale_after_s=day, now=now)) == sorted(recent)
     assert fresh.exists() and current.exists()
     assert (target / "keep.txt").read_text() == "the user's own" and (root / "0.0.1-cccccccccccc").is_symlink()
+
+
+def test_compile_for_compiles_once_for_the_calls_types_under_a_lock_it_may_do_without(tmp_path, monkeypatch):
+    import numpy as np
+
+    from active_airbag.crash.gas import orifice_mass_flow as kernel
+
+    monkeypatch.setattr(_compile, "cache_dir", lambda: tmp_path / "locks")
+    args = tuple(np.float32(v) for v in (1e-3, 2e5, 500.0, 1e5, 287.0, 1.4))  # types nothing else compiles for
+    before = set(kernel.overloads)
+    _compile.compile_for(kernel, args)
+    added = set(kernel.overloads) - before
+    assert len(added) == 1
+    assert kernel(*args) > 0.0 and set(kernel.overloads) - before == added  # the call used what was compiled
+    assert (tmp_path / "locks" / ".active_airbag.crash.gas.orifice_mass_flow.lock").exists()
+    _compile.compile_for(kernel, args)  # held already: nothing to do
+    assert set(kernel.overloads) - before == added
+    (tmp_path / "file").write_text("x")
+    monkeypatch.setattr(_compile, "cache_dir", lambda: tmp_path / "file" / "locks")  # cannot be made: no lock
+    _compile.compile_for(kernel, (*args[:5], 1.4))
+    assert len(set(kernel.overloads) - before) == 2

@@ -29,10 +29,16 @@ the current one, beyond the :data:`KEEP_CACHES` most recently used and
 unused for :data:`STALE_AFTER_S`, so a process of another installed version
 that is still running keeps its cache. ``NUMBA_CACHE_DIR`` is the user's
 and is never pruned.
+
+Processes that start together on a cold cache would each compile the same
+kernel; where a kernel's first call is known ahead (the stepped loop's
+period), :func:`compile_for` compiles it under a lock in the cache folder,
+so that one process compiles and the others load its machine code.
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import os
@@ -40,7 +46,7 @@ import re
 import shutil
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, TypeVar, cast
 
@@ -193,3 +199,49 @@ def compiled(*, nogil: bool = False, inline: bool = False) -> Callable[[F], F]:
                 config.CACHE_DIR = ""
 
     return decorate
+
+
+def compile_for(kernel: Any, args: Sequence[Any]) -> None:
+    """Compile ``kernel`` for the types of ``args`` (or load it from the cache), one process at a time.
+
+    Processes that start together on a cold cache (a study's workers, test
+    processes) would each compile the same kernel at the same moment. Here
+    the first takes a lock in the cache folder while it compiles and writes
+    the cache; the others wait for it and then load its machine code. Where
+    the lock cannot be taken (no ``fcntl``, a folder that cannot be written)
+    the kernel just compiles. A kernel this process already holds for these
+    types returns at once.
+
+    Parameters
+    ----------
+    kernel : numba dispatcher
+        A function decorated with :func:`compiled`.
+    args : sequence
+        Arguments of the call to come (only their types are used).
+    """
+    from numba import typeof
+
+    signature = tuple(typeof(a) for a in args)
+    if signature in kernel.overloads:
+        return
+    with _cache_lock(f"{kernel.py_func.__module__}.{kernel.py_func.__qualname__}"):
+        kernel.compile(signature)
+
+
+@contextlib.contextmanager
+def _cache_lock(name: str) -> Iterator[None]:
+    try:
+        import fcntl
+
+        folder = cache_dir()
+        folder.mkdir(parents=True, exist_ok=True)
+        handle = open(folder / f".{name}.lock", "a")  # held across the yield
+    except (ImportError, OSError):
+        yield
+        return
+    with handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)

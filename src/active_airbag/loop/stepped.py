@@ -12,8 +12,9 @@ the stepped and the compiled run agree to the last bit.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
+from .._compile import compile_for
 from ..errors import ParameterError
 from ..plant import Measurement, RunOptions, check_command
 from .period import loop_period, loop_predict
@@ -54,6 +55,9 @@ def run_stepped(plant: Plant, bound: BoundLoop, options: RunOptions) -> Simulati
     measurement: Measurement | None = run.measurement()
     k = 0
     t = bound.time_s
+    if measurement is not None:  # on a cold cache, compiled by one process of several at a time
+        compile_for(loop_period, _period_args(0, measurement, bound))
+        compile_for(loop_predict, _predict_args(measurement.time_s, 0.0, bound))
     while measurement is not None:
         tk = measurement.time_s
         if k >= t.size or abs(tk - t[k]) > 1e-9 * t[1]:  # numba would read past the bound arrays otherwise
@@ -62,23 +66,33 @@ def run_stepped(plant: Plant, bound: BoundLoop, options: RunOptions) -> Simulati
                 f"plant {plant.info.name!r}: its run's instant {k} is at {tk * 1e3:g} ms, the loop's is {expected}; "
                 "the run must have the instants the loop was bound to"
             )
-        u_phi, u_vent = loop_period(
-            k,
-            tk,
-            measurement.outputs,
-            measurement.head_accel_mps2,
-            bound.drive,
-            bound.car_noise,
-            bound.config,
-            bound.blocks,
-            bound.states,
-            bound.cov,
-            bound.ints,
-            bound.logs,
-            bound.log_ints,
-        )
+        u_phi, u_vent = loop_period(*_period_args(k, measurement, bound))
         measurement = run.step(check_command("phi_in", u_phi, tk), check_command("vent_area", u_vent, tk))
         if measurement is not None:
-            loop_predict(tk, u_vent, bound.config, bound.blocks, bound.states, bound.cov, bound.ints)
+            loop_predict(*_predict_args(tk, u_vent, bound))
         k += 1
     return run.finish()
+
+
+def _period_args(k: int, measurement: Measurement, bound: BoundLoop) -> tuple[Any, ...]:
+    """:func:`~.period.loop_period`'s arguments at instant ``k``."""
+    return (
+        k,
+        measurement.time_s,
+        measurement.outputs,
+        measurement.head_accel_mps2,
+        bound.drive,
+        bound.car_noise,
+        bound.config,
+        bound.blocks,
+        bound.states,
+        bound.cov,
+        bound.ints,
+        bound.logs,
+        bound.log_ints,
+    )
+
+
+def _predict_args(tk: float, u_vent: float, bound: BoundLoop) -> tuple[Any, ...]:
+    """:func:`~.period.loop_predict`'s arguments over the period from ``tk`` with the vent command ``u_vent``."""
+    return (tk, u_vent, bound.config, bound.blocks, bound.states, bound.cov, bound.ints)
