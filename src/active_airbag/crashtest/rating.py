@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .._compile import compiled
+from .._compile import compile_for, compiled
 from .._json import finite_or_none
 from .._validation import bounded, validate
 from ..errors import InputFileError, Problem
@@ -241,6 +241,7 @@ def dtw_align(x: FloatArray, y: FloatArray, window: float) -> tuple[FloatArray, 
     """
     x, y = np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(y, dtype=float)
     band = max(math.ceil(window * max(x.size, y.size)), abs(x.size - y.size))
+    compile_for(_dtw_path, (x, y, band))
     ii, jj = _dtw_path(x, y, band)
     return x[ii], y[jj]
 

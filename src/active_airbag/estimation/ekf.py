@@ -44,7 +44,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from .._compile import compiled
+from .._compile import compile_for, compiled
 from ..crash import dynamics
 from ..crash.layout import Output, Param, State
 
@@ -438,7 +438,7 @@ def estimate_run(model: CrashModel, result: SimulationResult, sensors: SensorPar
     z, vehicle = car_signals(result, sensors)
     out = np.empty(result.time_s.size)
     sim = model.scenario.simulation
-    _estimate(
+    args = (
         result.time_s,
         sim.control_dt_s,
         sim.substeps,
@@ -453,4 +453,6 @@ def estimate_run(model: CrashModel, result: SimulationResult, sensors: SensorPar
         np.ascontiguousarray(result.vent_area_m2, dtype=float),
         out,
     )
+    compile_for(_estimate, args)
+    _estimate(*args)
     return out
