@@ -2,7 +2,7 @@
 
 Each command is a function of its module (``crash``: simulate, scenarios,
 export-scenario, export-fmu, occupants; ``design``: identify, design,
-actuators, reproduce; ``crashtests``: crashtest, compare; ``studies``:
+actuators, bound, reproduce; ``crashtests``: crashtest, compare; ``studies``:
 sweep, sweep-report, faults) that calls the library and prints its typed
 result. Errors the user can fix (bad parameters, files, names) print one
 line and exit with status 2.

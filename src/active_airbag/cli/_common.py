@@ -189,6 +189,21 @@ def number(
     return parse
 
 
+def count(what: str, low: int, high: int) -> Callable[[str], int]:
+    """An argparse type: an integer in [low, high], else one line saying ``what`` it must be."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"{text!r}: must be {what}")
+        return value
+
+    return parse
+
+
 bandwidth_hz = number("a finite frequency > 0 [Hz]", 0.0, math.inf, low_open=True, high_open=True)
 """``--bandwidth`` (the Nyquist limit is checked by the design)."""
 

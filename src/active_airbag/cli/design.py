@@ -1,4 +1,4 @@
-"""``identify``, ``design``, ``actuators``, ``reproduce``: the thesis's chain on a plant."""
+"""``identify``, ``design``, ``actuators``, ``bound``, ``reproduce``: the thesis's chain on a plant, and its bound."""
 
 from __future__ import annotations
 
@@ -18,7 +18,9 @@ from ._common import (
     ProgressBar,
     StageBar,
     bandwidth_hz,
+    count,
     dead_zone_g,
+    number,
     output_folder,
     output_options,
     plant_of,
@@ -253,6 +255,43 @@ def _cmd_actuators(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bound(args: argparse.Namespace) -> int:
+    from ..loop.bound import BoundOptions, achievable_bound, plot_bound, write_bound_csv
+
+    scenario = resolve_scenario(args.scenario)
+    options = BoundOptions(
+        start_s=args.start_ms * 1e-3,
+        knot_interval_s=args.knot_ms * 1e-3,
+        last_knot_s=args.last_knot_ms * 1e-3,
+        evaluations=args.evaluations,
+        seed=args.seed,
+        optimizer=args.optimizer,
+    )
+    model = CrashModel(scenario)
+    out = output_folder(args, ["bound.csv", "bound.png"])
+    with out or contextlib.nullcontext():
+        bound = achievable_bound(model, options, progress=ProgressBar("bound", enabled=sys.stderr.isatty()))
+        if out is not None:
+            write_bound_csv(bound, out.staging / "bound.csv")
+            plot_bound(bound, out.staging / "bound.png")
+    if args.json:
+        print(json.dumps(bound.to_json(), indent=2))
+        return 0
+    verdict = [f"{region} strike" for region, hit in bound.strikes.items() if hit is not None]
+    print(
+        f"achievable bound on {scenario.name} ({'ideal' if scenario.actuators.ideal else 'finite'} actuators, "
+        f"{options.optimizer}, {bound.evaluations} runs): HIC36 {bound.bound_hic36:.1f} against the conventional "
+        f"airbag's {bound.conventional_hic36:.1f} ({bound.ratio:.2f}x); "
+        + (", ".join(verdict) if verdict else "no strike")
+    )
+    print(f"gas in the controlled phase (from {options.start_s * 1e3:g} ms): {bound.gas_used_kg * 1e3:.1f} g")
+    if out is not None:
+        print(f"wrote bound.csv and bound.png into {out.path}")
+        on = f" --scenario {args.scenario}" if args.scenario else ""
+        print(f"replay: airbag simulate{on} --inputs {out.path / 'bound.csv'} --interpolation hold")
+    return 0
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     bar = StageBar(enabled=sys.stderr.isatty())
     plant = plant_of(args) if args.plant else None
@@ -277,7 +316,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add the parsers of ``identify``, ``design``, ``actuators``, ``reproduce``."""
+    """Add the parsers of ``identify``, ``design``, ``actuators``, ``bound``, ``reproduce``."""
     ide = sub.add_parser("identify", help="identify LTI models of the crash model from step experiments")
     ide.add_argument("--input", choices=("inflator", "vent", "both"), default="both", help="which input to perturb")
     plant_options(ide)
@@ -312,6 +351,37 @@ def register(sub: argparse._SubParsersAction) -> None:
     act.add_argument("--dead-zone-g", type=dead_zone_g, default=2.0, help="output switching's dead zone [g]")
     act.add_argument("--json", action="store_true", help="print one JSON object")
     act.set_defaults(func=_cmd_actuators)
+    bnd = sub.add_parser(
+        "bound",
+        help="the lowest HIC36 any controller could reach on a crash with its actuators (optimal open-loop schedules)",
+    )
+    bnd.add_argument("--scenario", help="registry name or scenario .toml file (default: the thesis baseline)")
+    bnd.add_argument(
+        "--optimizer", choices=("cma", "differential-evolution"), default="cma", help="CMA-ES, or SciPy's DE (check)"
+    )
+    bnd.add_argument(
+        "--evaluations", type=count("an integer in [20, 1000000]", 20, 1_000_000), default=3000, help="crash runs"
+    )
+    bnd.add_argument("--seed", type=count("an integer in [0, 2147483646]", 0, 2**31 - 2), default=0, help="seed")
+    bnd.add_argument(
+        "--start-ms",
+        type=number("a time in (0, 200] ms", 0.0, 200.0, low_open=True),
+        default=35.0,
+        help="control start t_c [ms] (default 35)",
+    )
+    bnd.add_argument(
+        "--knot-ms", type=number("a spacing in [1, 50] ms", 1.0, 50.0), default=5.0, help="schedule knot spacing [ms]"
+    )
+    bnd.add_argument(
+        "--last-knot-ms",
+        type=number("a time in (0, 500] ms", 0.0, 500.0, low_open=True),
+        default=100.0,
+        help="last knot [ms]; the commands hold after it (default 100)",
+    )
+    bnd.add_argument("--out", help="folder for bound.csv (the schedule) and bound.png")
+    output_options(bnd)
+    bnd.add_argument("--json", action="store_true", help="print one JSON object")
+    bnd.set_defaults(func=_cmd_bound)
     rep = sub.add_parser("reproduce", help="reproduce the thesis end to end into a report (the main job)")
     rep.add_argument("--out", default="airbag-report", help="report folder (default: ./airbag-report)")
     plant_options(rep)

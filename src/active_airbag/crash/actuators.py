@@ -65,6 +65,7 @@ from .._validation import bounded, validate
 
 __all__ = [
     "ActuatorParams",
+    "actuate",
     "actuated_step",
     "actuator_state",
     "actuator_step",
@@ -207,6 +208,48 @@ def actuator_step(
     s[_I] = flow
     s[_USED] += flow * dt
     return flow, s[_V]
+
+
+@compiled()
+def actuate(
+    p: np.ndarray,
+    phi_cmd: np.ndarray,
+    vent_cmd: np.ndarray,
+    phi0: np.ndarray,
+    vent0: np.ndarray,
+    start: int,
+    dt: float,
+    phi_out: np.ndarray,
+    vent_out: np.ndarray,
+) -> None:
+    """What reaches the bag in each period of a whole command schedule (an open-loop controller).
+
+    Before period ``start`` the original inputs run as they are (the
+    pyrotechnic baseline); from ``start`` on each period's commands pass
+    through :func:`actuator_step`, which stands the actuators at the original
+    inputs in that first period.
+
+    Parameters
+    ----------
+    p : ndarray
+        The actuators (:meth:`ActuatorParams.vector`).
+    phi_cmd, vent_cmd : ndarray, shape (n,)
+        The commands per period [kg/s, m^2] (read from ``start`` on).
+    phi0, vent0 : ndarray, shape (n,)
+        The original inputs per period [kg/s, m^2].
+    start : int
+        The first controlled period.
+    dt : float
+        Control period [s].
+    phi_out, vent_out : ndarray, shape (n,)
+        Written: the mass flow [kg/s] and vent area [m^2] held over each period.
+    """
+    s = np.zeros(_BUF + MAX_DELAY_PERIODS)
+    for k in range(phi_cmd.size):
+        if k < start:
+            phi_out[k], vent_out[k] = phi0[k], vent0[k]
+        else:
+            phi_out[k], vent_out[k] = actuator_step(p, s, phi_cmd[k], vent_cmd[k], phi0[k], vent0[k], dt)
 
 
 @compiled()
