@@ -82,8 +82,12 @@ def test_finite_actuators_run_the_same_compiled_and_stepped():
     np.testing.assert_allclose(compiled.outputs, stepped.outputs, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(compiled.vent_area_m2, stepped.vent_area_m2, rtol=1e-9, atol=1e-12)
     during = (compiled.time_s >= 0.035) & (compiled.time_s < 0.1)
-    assert np.sum(compiled.inflator_kg_per_s[during]) * DT <= 0.01 + 1e-9  # the budget holds in the loop
-    assert np.max(np.abs(np.diff(compiled.vent_area_m2[during]))) <= 1.7 * DT + 1e-12  # and the rate limit
+    after = compiled.time_s >= 0.035
+    assert np.sum(compiled.inflator_kg_per_s[after]) * DT <= 0.01 + 1e-9  # the controlled phase's budget holds
+    # the rate limit holds from t_c to the end of the run: after the window the valve returns to the original area
+    assert np.max(np.abs(np.diff(compiled.vent_area_m2[after]))) <= 1.7 * DT + 1e-12
+    assert compiled.vent_area_m2[-1] == pytest.approx(model.info.vent_reference_m2, rel=1e-6)
+    assert np.any(np.abs(compiled.vent_area_m2[during] - model.info.vent_reference_m2) > 1e-4)
 
 
 def test_the_actuator_requirements_study():

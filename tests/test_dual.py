@@ -44,7 +44,7 @@ def reference(model):
 LIMITS = DEFAULT_INPUT_LIMITS["inflator"], DEFAULT_INPUT_LIMITS["vent"]
 
 
-def _drive(strategy, errors):
+def _drive(strategy, errors, phi0=0.0, vent0=0.0):
     """The strategy block on the tracking errors ``errors``: its commands [kg/s, m^2] and active-input flags."""
     first = DiscreteController(INFL, DT, u_min=0.0, u_max=LIMITS[0]).vector()
     second = DiscreteController(VENT_C, DT, u_min=0.0, u_max=LIMITS[1]).vector()
@@ -52,7 +52,7 @@ def _drive(strategy, errors):
     active, out, flags = NONE, [], []
     for e in errors:
         phi, vent, _, now, active = strategy_step(
-            strategy.mode, e, strategy.dead_zone_mps2, 1.7e-3, first, s1, second, s2, active, 0.0, 0.0
+            strategy.mode, e, strategy.dead_zone_mps2, 1.7e-3, first, s1, second, s2, active, phi0, vent0
         )
         out.append((phi, vent))
         flags.append(now)
@@ -100,6 +100,15 @@ def test_output_switching_never_uses_both_and_starts_the_inflator_only_beyond_th
     starts = np.nonzero((active[1:] == INFLATOR) & (active[:-1] != INFLATOR))[0] + 1
     assert starts.size > 0 and np.all(errors[starts] < -d)
     assert np.any(active == VENT)
+
+
+def test_output_switching_holds_the_inactive_input_at_its_original_schedule():
+    errors = _errors()
+    cmd, active = _drive(OutputSwitching(dead_zone_mps2=2 * G), errors, phi0=0.02, vent0=1.73e-3)
+    np.testing.assert_array_equal(cmd[active == INFLATOR, 1], 1.73e-3)  # the vent stays open as the original one
+    np.testing.assert_array_equal(cmd[active == VENT, 0], 0.02)
+    np.testing.assert_array_equal(cmd[active == NONE], np.tile([0.02, 1.73e-3], (np.sum(active == NONE), 1)))
+    assert np.any(active == NONE) and np.any(active == INFLATOR)
 
 
 def test_dead_zone_is_validated():

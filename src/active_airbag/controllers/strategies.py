@@ -9,9 +9,18 @@ controller sees the error and whose output reaches its actuator:
 * :class:`ErrorSwitching`: the inflator's controller sees e when e <= -d, the
   vent's when e > 0, neither in the dead zone between (thesis section 4.2);
 * :class:`OutputSwitching`: both controllers run on e from zero outputs at
-  t_c; the first output to turn positive is passed on and the other input is
-  held at zero (its controller reset) until the active output returns to zero;
-  the inflator may only become active while e < -d (thesis section 4.3).
+  t_c; the first output to turn positive is passed on and the other input
+  holds its original schedule (its controller reset) until the active output
+  returns to zero; the inflator may only become active while e < -d (thesis
+  section 4.3).
+
+The thesis holds output switching's inactive input at zero. Here it holds
+the conventional airbag's input instead, as the single-input loops hold
+the input they leave alone: the inactive vent stays at the original vent
+area rather than shutting. With ideal actuators the thesis baseline's runs
+are the same either way (the vent takes over at t_c); through a valve with a
+lag and a rate limit a zero command would shut the vent at t_c and leave it
+to reopen while the bag's pressure peaks.
 
 Each strategy is a frozen object carrying its code (``mode``) and its dead
 zone; :func:`strategy_step` is the one step of all of them, run by every loop
@@ -141,7 +150,8 @@ def strategy_step(
     active : int
         Which input output switching passed on last period (``NONE``, ``INFLATOR``, ``VENT``).
     phi0, vent0 : float
-        The original inputs now [kg/s, m^2], for the input a single-input loop leaves alone.
+        The original inputs now [kg/s, m^2], for the input a single-input loop leaves alone and output
+        switching's inactive input.
 
     Returns
     -------
@@ -178,10 +188,10 @@ def strategy_step(
             active = INFLATOR
     if active == INFLATOR:
         controller_reset(s2)
-        return u1, 0.0, u_out, active, active
+        return u1, vent0, u_out, active, active
     if active == VENT:
         controller_reset(s1)
-        return 0.0, u2 * vent_ref, u_out, active, active
+        return phi0, u2 * vent_ref, u_out, active, active
     controller_reset(s1)
     controller_reset(s2)
-    return 0.0, 0.0, u_out, active, active
+    return phi0, vent0, u_out, active, active

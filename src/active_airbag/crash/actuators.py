@@ -9,9 +9,12 @@ phase). :class:`ActuatorParams` holds them; :func:`actuator_step` applies them
 to one control period's commands, in the loop's period
 (:mod:`active_airbag.loop.period`), whether the loop runs compiled or
 stepped. The conventional airbag's original schedule is not passed
-through them (it is the pyrotechnic baseline); they act while a controller
-commands the inputs, starting from the original inputs at the first
-controlled period.
+through them before control starts (it is the pyrotechnic baseline); they
+act from the first controlled period, where they stand at the original
+inputs, to the end of the run (after the control window they carry the
+original inputs again). The gas budget is the controlled phase's: the gas
+the inflator may give from the first controlled period on, beside the
+pyrotechnic charge before it.
 
 Per period dt, with the command u:
 

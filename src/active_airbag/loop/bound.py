@@ -280,6 +280,8 @@ class AchievableBound:
         The best schedule's crash (its inputs are what reached the bag) and the conventional airbag's.
     strikes : dict
         The best run's strike per region (None: none).
+    ideal_actuators : bool
+        The scenario's actuators are ideal (the thesis's).
     """
 
     scenario: str
@@ -295,6 +297,7 @@ class AchievableBound:
     result: SimulationResult = field(repr=False)
     conventional: SimulationResult = field(repr=False)
     strikes: dict[str, Strike | None]
+    ideal_actuators: bool
 
     @property
     def ratio(self) -> float:
@@ -320,7 +323,7 @@ class AchievableBound:
             "optimizer": self.options.optimizer,
             "evaluations": self.evaluations,
             "seed": self.options.seed,
-            "actuators": "ideal" if self.result.scenario is None or self.result.scenario.actuators.ideal else "finite",
+            "actuators": "ideal" if self.ideal_actuators else "finite",
             "control_start_s": self.options.start_s,
             "controlled_gas_kg": self.gas_used_kg,
             "wheel_contact": s.get("head") is not None,
@@ -443,6 +446,7 @@ def achievable_bound(
         result=result,
         conventional=conventional,
         strikes=strikes(result),
+        ideal_actuators=problem.actuators.ideal,
     )
 
 

@@ -22,8 +22,9 @@ Python), so every block is written once. In order:
    (:mod:`active_airbag.controllers.strategies`) with its controllers
    (:func:`~active_airbag.controllers.discrete.controller_step`) on
    e = r - the signal; a monitored loop's pressure cap on the inflator; the
-   actuators (:mod:`active_airbag.crash.actuators`). Outside it the original
-   inputs run;
+   actuators (:mod:`active_airbag.crash.actuators`). Before it the original
+   inputs run; after it the actuators carry the original inputs (a valve
+   cannot step back to the original area at t_e);
 6. the head's stroke from the head sensor and the vehicle's measured
    acceleration (the monitor's own kinematics);
 7. an actuator fault changes what reaches the bag; a fired emergency vent
@@ -336,6 +337,8 @@ def loop_period(
         ints[_LOGGED] = m + 1
     else:
         u_phi, u_vent = drive[0][k], drive[1][k]
+        if tk >= config[_T1]:  # after the window the actuators carry the original inputs, as fast as they can
+            u_phi, u_vent = actuator_step(blocks[_ACT], states[_SACT], u_phi, u_vent, u_phi, u_vent, dt)
     sc[_EXP_PHI], sc[_EXP_VENT] = u_phi, u_vent
     if monitoring:  # the head's stroke from the head sensor and the vehicle's measured acceleration
         _stroke(sc, reading - (y[_VEHICLE] + car_noise[k, 3]), dt)

@@ -322,7 +322,9 @@ class ClosedLoopResult:
     tracking_in_band_percent : float
         Share of 45-90 ms within the 6 % band [%].
     gas_used_kg : float
-        Inflator gas over the run [kg].
+        Inflator gas over the whole run, the pyrotechnic charge before t_c included [kg].
+    controlled_gas_kg : float
+        Inflator gas from t_c on, the controlled phase's, which an actuator's gas budget limits [kg].
     max_vent_area_m2 : float
     supervision : SupervisionOutcome
         What the loop fed back, its estimate's error and its monitor's detection.
@@ -333,6 +335,7 @@ class ClosedLoopResult:
     summary: CrashSummary
     tracking_in_band_percent: float
     gas_used_kg: float
+    controlled_gas_kg: float
     max_vent_area_m2: float
     supervision: SupervisionOutcome = field(default_factory=SupervisionOutcome)
 
@@ -342,12 +345,15 @@ class ClosedLoopResult:
     ) -> ClosedLoopResult:
         """Figures of a controlled run against its reference (and of ``loop``'s estimator and monitor)."""
         ref = np.interp(simulation.time_s, reference.time_s, reference.accel_mps2)
+        flow = simulation.inflator_kg_per_s[:-1]
+        controlled = simulation.time_s[:-1] >= reference.control_start_s - 1e-9 * simulation.dt_s
         return cls(
             simulation=simulation,
             reference=reference,
             summary=summarize(simulation),
             tracking_in_band_percent=tracking_in_band(simulation.time_s, simulation.head_accel_mps2, ref),
-            gas_used_kg=float(np.sum(simulation.inflator_kg_per_s[:-1]) * simulation.dt_s),
+            gas_used_kg=float(np.sum(flow) * simulation.dt_s),
+            controlled_gas_kg=float(np.sum(flow[controlled]) * simulation.dt_s),
             max_vent_area_m2=float(np.max(simulation.vent_area_m2)),
             supervision=SupervisionOutcome.of(loop, simulation, reference)
             if loop is not None
@@ -360,6 +366,7 @@ class ClosedLoopResult:
             **self.summary.to_json(),
             "tracking_in_band_percent": round(self.tracking_in_band_percent, 3),
             "gas_used_kg": self.gas_used_kg,
+            "controlled_gas_kg": self.controlled_gas_kg,
             "max_vent_area_m2": self.max_vent_area_m2,
             "reference_plateau_mps2": self.reference.plateau_mps2,
             **self.supervision.to_json(),

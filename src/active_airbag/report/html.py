@@ -251,7 +251,7 @@ def _control_sections(rep: Reproduction, figs: Mapping[str, Path]) -> list[str]:
         ),
         "<h2>5. Both inputs</h2>",
         _table(
-            ["run", "HIC36", "in 6 % band [%]", "wheel contact", "closest [mm]", "gas [g]", "overlap [ms]"],
+            ["run", "HIC36", "in 6 % band [%]", "wheel contact", "closest [mm]", "gas, whole run [g]", "overlap [ms]"],
             _run_rows(rep),
         ),
         _img(
