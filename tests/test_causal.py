@@ -75,3 +75,65 @@ def test_a_causal_reference_that_starts_at_contact_reads_no_later_samples(barrie
     assert reference.control_start_s <= 0.035  # the detected contact, or the fixed start when that comes first
     later = np.where(t > 0.035 + 1e-9, a * 2.0, a)
     np.testing.assert_array_equal(policy.design_online(model, t, later)[0].accel_mps2, reference.accel_mps2)
+
+
+def test_simulate_designs_on_the_design_crash_so_two_crashes_equal_to_50_ms_get_the_same_commands(tmp_path):
+    """``airbag simulate --controller``'s default path: the controllers are the scenario file's base's, whatever
+    crash is run; with the causal reference the commands to 50 ms cannot depend on what comes after."""
+    import csv
+
+    from active_airbag.cli import main
+
+    base = CrashModel(get_scenario(DEFAULT_SCENARIO))
+    t, a = base.pulse.time_s, base.pulse.accel_mps2
+    runs = {}
+    for name, factor in (("same", 1.0), ("harder", 1.3)):
+        pulse = tmp_path / f"{name}.csv"
+        later = np.where(t > 0.050, a * factor, a)
+        np.savetxt(pulse, np.column_stack([t, later]), delimiter=",", header="t_s,accel_mps2", comments="")
+        scenario = tmp_path / f"{name}.toml"
+        scenario.write_text(f'base = "{DEFAULT_SCENARIO}"\nname = "{name}"\n[pulse]\nkind = "csv"\npath = "{pulse}"\n')
+        out = tmp_path / f"out-{name}"
+        args = ["simulate", "--scenario", str(scenario), "--controller", "output-switching", "--out", str(out)]
+        assert main([*args, "--reference", "causal"]) == 0
+        with (out / "timeseries.csv").open() as fh:
+            rows = list(csv.DictReader(fh))
+        runs[name] = {k: np.array([float(r[k]) for r in rows]) for k in ("t_s", "inflator_kg_per_s", "vent_area_m2")}
+    before = runs["same"]["t_s"] < 0.050
+    after = runs["same"]["t_s"] > 0.055
+    for key in ("inflator_kg_per_s", "vent_area_m2"):
+        np.testing.assert_array_equal(runs["same"][key][before], runs["harder"][key][before])
+    assert np.any(runs["same"]["vent_area_m2"][after] != runs["harder"]["vent_area_m2"][after])  # the crashes part
+
+
+def test_a_design_file_controls_its_own_crash_as_designed_and_others_with_a_causal_reference(tmp_path, capsys):
+    import json
+
+    from active_airbag.cli import main
+    from active_airbag.controllers.saved import SavedDesign, crash_digest, read_design
+    from active_airbag.workflow import design_inputs
+
+    model = CrashModel(get_scenario(DEFAULT_SCENARIO))
+    designs = design_inputs(model, ["inflator", "vent"], baseline=model.simulate())
+    saved = SavedDesign(
+        scenario=model.info.name,
+        digest=crash_digest(model),
+        control_dt_s=model.info.control_dt_s,
+        controllers={name: d.design.controller for name, d in designs.items()},
+    )
+    path = saved.write(tmp_path / "design.json")
+    assert read_design(path) == saved  # every number comes back exactly
+
+    def simulate(*extra: str) -> dict:
+        assert main(["simulate", "--controller", "output-switching", "--json", *extra]) == 0
+        return json.loads(capsys.readouterr().out)
+
+    designed_here, from_file = simulate(), simulate("--design", str(path))
+    assert from_file["hic36"] == designed_here["hic36"]
+    assert from_file["reference"] == designed_here["reference"] == "oracle"  # the design crash itself
+    assert from_file["design_crash_is_this_crash"]
+    other = tmp_path / "other.toml"
+    other.write_text(f'base = "{DEFAULT_SCENARIO}"\n[occupant]\npreset = "hiii-5f"\n')
+    elsewhere = simulate("--design", str(path), "--scenario", str(other))
+    assert elsewhere["reference"] == "causal" and not elsewhere["design_crash_is_this_crash"]
+    assert elsewhere["design_crash"] == model.info.name

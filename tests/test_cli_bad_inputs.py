@@ -40,6 +40,16 @@ def _csv_pulse(folder: Path, text: str, extra: str = "") -> None:
     _scenario(folder, f'[pulse]\nkind = "csv"\npath = "p.csv"\n{extra}')
 
 
+def _design_file(folder: Path, *, gain: str = "0.3", lowpass: str = "2000", name: str = "vent") -> None:
+    """A design file (as ``airbag design --out`` writes it) with one controller, its values as given."""
+    controller = f'{{"gain": {gain}, "integrator_hz": 15, "lowpass_hz": {lowpass}, "lowpass_damping": 0.8}}'
+    (folder / "d.json").write_text(
+        '{"kind": "active-airbag controller design", "version": 1, "toolkit": "0", '
+        '"design_crash": {"scenario": "x", "digest": ""}, "control_dt_s": 0.0001, '
+        f'"controllers": {{"{name}": {controller}}}}}'
+    )
+
+
 @dataclass
 class Case:
     """One input: how to set the folder up, the command, what stderr must say, and what must not change."""
@@ -127,6 +137,35 @@ CASES: dict[str, Case] = {
     "plant-empty": Case(("simulate", "--plant", ""), "--plant '': must name a file"),
     "scenario-empty": Case(("simulate", "--scenario", ""), "--scenario '': must name a file"),
     "compare-end-inf": Case(("compare", "t", "--end-ms", "inf"), "--end-ms: 'inf': must be a time in [0, 1000] ms"),
+    "design-file-missing": Case(
+        ("simulate", "--controller", "vent", "--design", "none.json"), "design file 'none.json': No such file"
+    ),
+    "design-file-garbage": Case(
+        ("simulate", "--controller", "vent", "--design", "d.json"),
+        "design file 'd.json': not a JSON design file",
+        lambda f: (f / "d.json").write_bytes(b"\x00\xffgarbage"),
+    ),
+    "design-file-nan-gain": Case(
+        ("simulate", "--controller", "vent", "--design", "d.json"),
+        "controllers.vent: invalid parameters: controller.gain = nan: must be a finite number",
+        lambda f: _design_file(f, gain="NaN"),
+    ),
+    "design-file-no-vent": Case(
+        ("simulate", "--controller", "output-switching", "--design", "d.json"),
+        "controllers: no vent controller for OutputSwitching",
+        lambda f: _design_file(f, name="inflator"),
+    ),
+    "design-file-negative-lowpass": Case(
+        ("simulate", "--controller", "vent", "--design", "d.json"),
+        "lowpass_hz = -1.0",
+        lambda f: _design_file(f, lowpass="-1"),
+    ),
+    "design-without-controller": Case(("simulate", "--design", "d.json"), "--design needs --controller"),
+    "bound-evaluations-zero": Case(("bound", "--evaluations", "0"), "--evaluations: '0': must be an integer in"),
+    "bound-knot-nan": Case(("bound", "--knot-ms", "nan"), "--knot-ms: 'nan': must be a spacing in [1, 50] ms"),
+    "bound-last-knot-past-run": Case(
+        ("bound", "--last-knot-ms", "400"), "bound.last_knot_s = 0.4: must be within the run"
+    ),
     # silent wrong results
     "impact-speed-nan": Case(
         ("simulate", "--scenario", "s.toml"),

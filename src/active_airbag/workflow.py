@@ -16,7 +16,7 @@ same functions instead of repeating them:
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 from .controllers.design import (
@@ -28,6 +28,7 @@ from .controllers.design import (
     identify_along,
 )
 from .controllers.discrete import AntiWindup
+from .controllers.loopshaping import LoopShapingController
 from .controllers.monitor import MonitorParams
 from .controllers.pq import PqPoint, pq_analysis
 from .controllers.strategies import (
@@ -105,10 +106,22 @@ def input_loop(
     SingleInputLoop
         A controller for ``plant.simulate(controller=...)``.
     """
-    name = design.channel.name
+    return _single_loop(plant, design.channel.name, design.design.controller, reference, anti_windup, feedback, monitor)
+
+
+def _single_loop(
+    plant: Plant,
+    name: str,
+    controller: LoopShapingController,
+    reference: ReferenceProfile,
+    anti_windup: AntiWindup | None,
+    feedback: str,
+    monitor: MonitorParams | None,
+) -> SingleInputLoop:
+    """The loop of ``controller`` on the input ``name`` of ``plant`` (:func:`input_loop`)."""
     return SingleInputLoop(
-        channel=design.channel,
-        design=design.design.controller,
+        channel=CHANNELS[name],
+        design=controller,
         reference=reference,
         vent_reference_m2=plant.info.vent_reference_m2,
         u_max=DEFAULT_INPUT_LIMITS[name],
@@ -226,9 +239,23 @@ def run_dual(
     DualInputResult
         The run, the loop and which input acted when.
     """
-    loop = DualInputLoop(
-        inflator=inflator.design.controller,
-        vent=vent.design.controller,
+    loop = _dual_loop(plant, inflator.design.controller, vent.design.controller, reference, strategy, feedback, monitor)
+    return run_dual_input(plant, loop)
+
+
+def _dual_loop(
+    plant: Plant,
+    inflator: LoopShapingController,
+    vent: LoopShapingController,
+    reference: ReferenceProfile,
+    strategy: DualStrategy,
+    feedback: str,
+    monitor: MonitorParams | None,
+) -> DualInputLoop:
+    """The loop of both controllers on ``plant`` under ``strategy`` (:func:`run_dual`)."""
+    return DualInputLoop(
+        inflator=inflator,
+        vent=vent,
         strategy=strategy,
         reference=reference,
         vent_reference_m2=plant.info.vent_reference_m2,
@@ -236,7 +263,6 @@ def run_dual(
         feedback=feedback,
         monitor=monitor,
     )
-    return run_dual_input(plant, loop)
 
 
 @dataclass(frozen=True, eq=False)
@@ -400,13 +426,22 @@ def control_crash(
     monitor: MonitorParams | None = None,
     target_bandwidth_hz: float = 200.0,
     automatic_tuning: bool = True,
+    design_plant: Plant | None = None,
+    controllers: Mapping[str, LoopShapingController] | None = None,
 ) -> ControlledCrash:
-    """Design the controllers ``strategy`` needs on ``plant``'s own crash, and run the loop on it.
+    """Run ``plant``'s crash under the loop of ``strategy``, its controllers designed on a design crash.
+
+    The controllers are ``controllers`` when given (a design read from a
+    file), else designed on ``design_plant`` (identification and tuning),
+    else on ``plant`` itself, the thesis's way; never on the crash run when
+    a design crash is given, so that the loop's commands up to any instant
+    depend only on what the crash has done until then (with a causal
+    reference).
 
     Parameters
     ----------
     plant : Plant
-        The plant: its original crash is the design crash and the one run.
+        The plant whose crash is run.
     strategy : Strategy
         One input (:class:`~.controllers.strategies.InflatorOnly`, :class:`~.controllers.strategies.VentOnly`)
         or both under a dual strategy.
@@ -421,6 +456,10 @@ def control_crash(
         As in :func:`input_loop`.
     target_bandwidth_hz, automatic_tuning
         As in :func:`~.controllers.design.design_inputs`.
+    design_plant : Plant, optional
+        The design crash the controllers are designed on; ``plant`` by default.
+    controllers : mapping of str to LoopShapingController, optional
+        The controllers by input name, designed elsewhere; they must hold every input ``strategy`` drives.
 
     Returns
     -------
@@ -439,16 +478,28 @@ def control_crash(
         )
     single_name = "inflator" if isinstance(strategy, InflatorOnly) else "vent"
     names = ["inflator", "vent"] if isinstance(strategy, DUAL_STRATEGIES) else [single_name]
-    designs = design_inputs(
-        plant, names, baseline=baseline, target_bandwidth_hz=target_bandwidth_hz, automatic_tuning=automatic_tuning
-    )
+    if controllers is None:
+        source = design_plant if design_plant is not None else plant
+        designs = design_inputs(
+            source,
+            names,
+            baseline=baseline if source is plant else source.simulate(),
+            target_bandwidth_hz=target_bandwidth_hz,
+            automatic_tuning=automatic_tuning,
+        )
+        controllers = {name: designs[name].design.controller for name in names}
+    missing = [name for name in names if name not in controllers]
+    if missing:
+        raise ParameterError(f"controllers: no {' or '.join(missing)} controller for {type(strategy).__name__}")
     if isinstance(strategy, DUAL_STRATEGIES):
-        dual = run_dual(
-            plant, designs["inflator"], designs["vent"], profile, strategy, feedback=feedback, monitor=monitor
+        dual = run_dual_input(
+            plant,
+            _dual_loop(plant, controllers["inflator"], controllers["vent"], profile, strategy, feedback, monitor),
         )
         return ControlledCrash(loop=dual.loop, figures=dual.to_json())
-    loop = run_input_loop(
-        plant, designs[single_name], profile, anti_windup=anti_windup, feedback=feedback, monitor=monitor
+    loop = run_single_input(
+        plant,
+        _single_loop(plant, single_name, controllers[single_name], profile, anti_windup, feedback, monitor),
     )
     return ControlledCrash(loop=loop, figures=loop.to_json())
 

@@ -38,11 +38,25 @@ def _closed_loop(model: Plant, args: argparse.Namespace) -> tuple[ClosedLoopResu
     """The controlled crash of ``simulate --controller`` and its JSON figures (:func:`~..workflow.control_crash`)."""
     from ..controllers import BackCalculation, IntegratorReset
     from ..controllers.monitor import MonitorParams
+    from ..controllers.saved import crash_digest, read_design
     from ..controllers.strategies import ErrorSwitching, InflatorOnly, OutputSwitching, Parallel, Strategy, VentOnly
     from ..reference import CausalReference, ReferenceDesign
+    from ..scenarios import design_scenario
     from ..workflow import control_crash
 
-    if args.reference == "causal" and not isinstance(model, CrashModel):
+    saved = read_design(args.design) if args.design else None
+    design_plant: Plant | None = None
+    if saved is not None:  # the controllers of a design file, designed on its crash
+        same = saved.is_design_crash(model)
+        design_name = saved.scenario
+    elif isinstance(model, CrashModel):  # designed here on the run's design crash
+        design_model = CrashModel(design_scenario(args.scenario))
+        same = crash_digest(design_model) == crash_digest(model)
+        design_plant, design_name = (model if same else design_model), design_model.info.name
+    else:  # a plant of its own (an FMU) is its own design crash
+        same, design_name = True, model.info.name
+    chosen = args.reference or ("causal" if isinstance(model, CrashModel) and not same else "oracle")
+    if chosen == "causal" and not isinstance(model, CrashModel):
         raise InputFileError("--reference causal needs the embedded model (it predicts the crash with it)")
     if (args.feedback != "head" or args.monitor) and not isinstance(model, CrashModel):
         raise InputFileError("--feedback estimated and --monitor need the embedded model (the estimator's model)")
@@ -58,21 +72,36 @@ def _closed_loop(model: Plant, args: argparse.Namespace) -> tuple[ClosedLoopResu
     run = control_crash(
         model,
         strategies[args.controller],
-        reference=CausalReference(design=design) if args.reference == "causal" else None,
+        reference=CausalReference(design=design) if chosen == "causal" else None,
         reference_design=design,
         anti_windup=BackCalculation() if args.anti_windup == "back-calculation" else IntegratorReset(),
         feedback=args.feedback,
         monitor=MonitorParams() if args.monitor else None,
         target_bandwidth_hz=args.bandwidth,
         automatic_tuning=not args.no_tune,
+        design_plant=design_plant,
+        controllers=saved.controllers if saved is not None else None,
     )
-    return run.loop, {"controller": args.controller, "reference": args.reference, **run.figures}
+    figures: dict[str, object] = {
+        "controller": args.controller,
+        "reference": chosen,
+        "design_crash": design_name,
+        "design_crash_is_this_crash": same,
+        **run.figures,
+    }
+    return run.loop, figures
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     model = plant_of(args)
     if args.controller and args.inputs:
         raise InputFileError("--inputs and --controller exclude each other: a controller sets the inputs")
+    if (args.design or args.bound) and not args.controller:
+        raise InputFileError(
+            f"--{'design' if args.design else 'bound'} needs --controller: it is about a controlled run"
+        )
+    if args.bound and not isinstance(model, CrashModel):
+        raise InputFileError("--bound needs the embedded model (it optimises through the scenario's actuators)")
     if not args.controller and (args.monitor or args.feedback != "head"):
         flag = "--monitor" if args.monitor else f"--feedback {args.feedback}"
         raise InputFileError(f"{flag} needs --controller: it is what a controlled loop feeds back or watches")
@@ -87,6 +116,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         if args.controller:
             loop_result, extra = _closed_loop(model, args)
             result, summary = loop_result.simulation, loop_result.summary
+            if args.bound:
+                from ..loop.bound import achievable_bound
+
+                assert isinstance(model, CrashModel)
+                bound = achievable_bound(model)
+                extra["bound_hic36"] = bound.bound_hic36
+                extra["controlled_to_bound"] = summary.hic36 / bound.bound_hic36
         else:
             result = model.simulate(inputs)
             summary = summarize(result)
@@ -116,6 +152,16 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         print(crash_table(summary))
         if extra:
             print(f"tracking in the 6 % band (45-90 ms): {extra['tracking_in_band_percent']:.1f} %")
+            print(
+                f"controllers designed on {extra['design_crash']}"
+                + (" (this crash)" if extra["design_crash_is_this_crash"] else "")
+                + f", {extra['reference']} reference"
+            )
+            if "bound_hic36" in extra:
+                print(
+                    f"achievable bound HIC36 {extra['bound_hic36']:.1f}: controlled / bound "
+                    f"{extra['controlled_to_bound']:.2f}"
+                )
         if out is not None:
             written = {
                 "csv": "timeseries.csv",
@@ -184,8 +230,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     sim.add_argument(
         "--reference",
         choices=("oracle", "causal"),
-        default="oracle",
-        help="the reference from the whole crash (the thesis's), or from the crash sensor's first 20 ms",
+        default=None,
+        help="the reference from the whole crash (the thesis's), or from the crash sensor's first 20 ms "
+        "(default: oracle on the design crash itself, causal on any other crash)",
+    )
+    sim.add_argument(
+        "--design",
+        help="design.json of airbag design --out: its controllers (designed on its crash) instead of a design on "
+        "this scenario's design crash (a scenario file's base)",
+    )
+    sim.add_argument(
+        "--bound", action="store_true", help="also the achievable bound (airbag bound) and controlled / bound"
     )
     sim.add_argument(
         "--dead-zone-g", type=dead_zone_g, default=2.0, help="dead zone of error and output switching [g] (default 2)"

@@ -169,10 +169,18 @@ def _cmd_design(args: argparse.Namespace) -> int:
         return _cmd_design_envelope(args)
     model = plant_of(args)
     names = ["inflator", "vent"] if args.input == "both" else [args.input]
-    out = output_folder(args, [controller_figure_name(n) for n in names] + [closed_loop_figure_name()])
+    out = output_folder(args, [controller_figure_name(n) for n in names] + [closed_loop_figure_name(), "design.json"])
     with out or contextlib.nullcontext():
         found = design_controllers(model, names, target_bandwidth_hz=args.bandwidth, automatic_tuning=not args.no_tune)
         if out is not None:
+            from ..controllers.saved import SavedDesign, crash_digest
+
+            SavedDesign(
+                scenario=model.info.name,
+                digest=crash_digest(model) if isinstance(model, CrashModel) else "",
+                control_dt_s=model.info.control_dt_s,
+                controllers={name: d.design.controller for name, d in found.designs.items()},
+            ).write(out.staging / "design.json")
             for d in found.designs.values():
                 write_controller_figure(d, out.staging)
             write_closed_loop_figure(list(found.closed_loop), out.staging)
@@ -337,7 +345,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="models of every occupant at 40/56/64 km/h (base: --scenario, default frontal-barrier): one controller"
         " per input on all of them, or one per occupant class, with the margins on every model",
     )
-    des.add_argument("--out", help="folder for the controller figures (PNG)")
+    des.add_argument(
+        "--out", help="folder for the controller figures (PNG) and design.json (the controllers, for simulate --design)"
+    )
     output_options(des)
     des.add_argument("--json", action="store_true", help="print one JSON object")
     des.set_defaults(func=_cmd_design)

@@ -250,6 +250,24 @@ def write_scenario(s: Scenario, path: str | Path, *, overwrite: bool = False) ->
     return write_file(path, text.encode("utf-8"), overwrite=overwrite, option="scenario file")
 
 
+def design_scenario(name_or_file: str | None) -> Scenario:
+    """The design crash of a scenario given by name or file: the crash its controllers are designed on.
+
+    A registry name (or None, the default) is its own design crash. A
+    scenario file varies its ``base`` (the default scenario where it names
+    none): the design crash is that base with the file's ``[actuators]``,
+    the car's hardware that the controllers drive. A crash other than its
+    design crash is controlled by the design crash's controllers, with a
+    causal reference (``airbag simulate``).
+    """
+    scenario = resolve_scenario(name_or_file)
+    if name_or_file is None or not name_or_file.endswith(".toml"):
+        return scenario
+    data = read_toml(Path(name_or_file), label="scenario file")
+    base = get_scenario(str(data.get("base", DEFAULT_SCENARIO)))
+    return dataclasses.replace(base, actuators=scenario.actuators)
+
+
 def resolve_scenario(name_or_file: str | None) -> Scenario:
     """A registry name, a ``.toml`` file, or the default scenario for None."""
     if name_or_file is None:
