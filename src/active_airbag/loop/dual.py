@@ -27,7 +27,15 @@ from ..controllers.design import DEFAULT_INPUT_LIMITS
 from ..controllers.discrete import AntiWindup, DiscreteController
 from ..controllers.envelope import EnvelopeCase, EnvelopeDesign
 from ..controllers.loopshaping import LoopShapingController
-from ..controllers.strategies import DUAL_STRATEGIES, NONE, DualStrategy, ErrorSwitching, OutputSwitching
+from ..controllers.strategies import (
+    DUAL_STRATEGIES,
+    INFLATOR,
+    NONE,
+    VENT,
+    DualStrategy,
+    ErrorSwitching,
+    OutputSwitching,
+)
 from ..crash.actuators import ActuatorParams
 from ..crash.scenario import Scenario
 from ..errors import ParameterError
@@ -142,8 +150,10 @@ class DualInputResult:
     switch_times_s : tuple of float
         Instants the active set changed [s].
     overlap_s : float
-        Time both actuators worked against each other: inflator flow and vent
-        area both above zero while controlling (t_c to t_e) [s].
+        Time both controllers acted at once, working against each other: both
+        outputs above zero in the same control period (t_c to t_e) [s]. (An
+        input at its original schedule does not count: output switching's
+        inactive input holds it.)
     """
 
     loop: ClosedLoopResult
@@ -170,9 +180,7 @@ def run_dual_input(model: Plant, loop: DualInputLoop) -> DualInputResult:
     active = np.asarray(loop.log_active, dtype=np.int64)
     times = np.asarray(loop.log_time, dtype=float)
     changes = np.nonzero(np.diff(active) != 0)[0] + 1
-    t = sim.time_s
-    during = (t >= loop.reference.control_start_s) & (t < loop.reference.end_s)
-    both = during & (sim.inflator_kg_per_s > 0.0) & (sim.vent_area_m2 > 0.0)
+    both = active == (INFLATOR | VENT)
     return DualInputResult(
         loop=closed,
         strategy=loop.strategy,
