@@ -39,7 +39,11 @@ Prints, after a warm-up (compilation excluded):
   worker processes, rows written to Parquet, runs per second of wall time
   (the cluster's start excluded; ``sweep_cluster_start_s`` is that start);
 * ``sweep_overhead_percent``: the share of the workers' wall time not spent
-  computing runs (scheduling, transfers, writing the parts).
+  computing runs (scheduling, transfers, writing the parts);
+* ``bound_run_ms``: one run of the achievable bound's search (a schedule
+  through the finite default actuators, the compiled crash, HIC36 and the
+  wheel forces), median, and ``bound_run_vs_crash`` = that /
+  ``baseline_simulation_ms`` (the search's overhead on the crash).
 """
 
 from __future__ import annotations
@@ -106,6 +110,22 @@ def _sweep(repeat: int) -> dict[str, float]:
     }
 
 
+def _bound_run_ms(repeat: int) -> float:
+    """One cost evaluation of the bound's search on the baseline with the finite default actuators."""
+    import dataclasses
+
+    import numpy as np
+
+    from active_airbag.crash.actuators import ActuatorParams
+    from active_airbag.loop.bound import BoundOptions, BoundProblem
+
+    model = CrashModel(dataclasses.replace(get_scenario(DEFAULT_SCENARIO), actuators=ActuatorParams(ideal=False)))
+    problem = BoundProblem(model, BoundOptions())
+    x = np.random.default_rng(0).uniform(0.0, 1.0, problem.dimension)
+    problem.cost(x)  # compile (or load the cache)
+    return _median_ms(lambda: problem.cost(x), 20 * repeat)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object")
@@ -170,6 +190,7 @@ def main() -> int:
             )
             runs.append(time.perf_counter() - t0)
     sweep = _sweep(args.repeat)
+    bound_ms = _bound_run_ms(args.repeat)
     figures = {
         "baseline_simulation_ms": round(sim_ms, 3),
         "step_ns": round(sim_ms * 1e6 / steps, 1),
@@ -188,6 +209,8 @@ def main() -> int:
         "reproduce_warm_s": round(runs[1], 2),
         "reproduce_no_figures_s": round(runs[2], 2),
         **sweep,
+        "bound_run_ms": round(bound_ms, 3),
+        "bound_run_vs_crash": round(bound_ms / sim_ms, 2),
     }
     if args.json:
         print(json.dumps(figures))
