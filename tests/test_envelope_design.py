@@ -69,3 +69,39 @@ def test_design_envelope_refuses_what_it_cannot_do_in_one_line(capsys):
     assert "--envelope and --plant exclude each other" in capsys.readouterr().err
     assert main(["design", "--envelope", "--scenario", "thesis-baseline-csv-missing"]) == 2
     assert "thesis-baseline-csv-missing" in capsys.readouterr().err
+
+
+def _half_sine_car(folder, duration_s, speed_kmh=56.0):
+    """A scenario file: the baseline's occupant and restraints in another car, a half-sine pulse of ``duration_s``."""
+    from active_airbag.scenarios import load_scenario
+
+    t = np.arange(0.0, 0.25, 1e-5)
+    v0 = speed_kmh / 3.6
+    a = np.where(t < duration_s, -v0 * np.pi / (2 * duration_s) * np.sin(np.pi * t / duration_s), 0.0)
+    pulse = folder / f"car{duration_s * 1e3:g}.csv"
+    np.savetxt(pulse, np.column_stack([t, a]), delimiter=",", header="t_s,accel_mps2", comments="")
+    path = folder / f"car{duration_s * 1e3:g}.toml"
+    path.write_text(f'base = "thesis-baseline"\n[pulse]\nkind = "csv"\npath = "{pulse.name}"\n')
+    return load_scenario(path)
+
+
+def test_the_design_never_refuses_another_cars_crash_and_names_what_it_left_out(tmp_path):
+    """A long soft pulse (120 ms): the vent's first models answer the other way, they are left out and named; a
+    short hard one (60 ms): the head leaves the bag before the last operating point's window fills, it is left out."""
+    from active_airbag.controllers.design import design_inputs
+
+    model = CrashModel(_half_sine_car(tmp_path, 0.120))
+    vent = design_inputs(model, ["vent"], baseline=model.simulate())["vent"]
+    gains = {m.tau_s: m.summary.gain for m in vent.identification.models}
+    wrong = sorted(tau for tau, g in gains.items() if g < 0)
+    assert wrong  # the models disagree in sign: one controller could not fit them all
+    assert vent.design.taus_s == tuple(tau for tau in sorted(gains) if gains[tau] > 0)
+    assert vent.design.left_out == tuple(
+        f"{tau * 1e3:g} ms: left out, its gain {gains[tau]:.4g} has the other sign than the design's" for tau in wrong
+    )
+    assert vent.design.unmet[: len(wrong)] == list(vent.design.left_out)
+    assert all(m.stable for m in vent.design.margins)
+    short = CrashModel(_half_sine_car(tmp_path, 0.060))
+    inflator = design_inputs(short, ["inflator"], baseline=short.simulate())["inflator"]
+    assert 0.080 not in inflator.design.taus_s
+    assert inflator.design.left_out[0].startswith("80 ms: left out, the head leaves the bag at")

@@ -365,9 +365,8 @@ def run_thesis(plant: Plant, *, progress: Progress | None = None, total_stages: 
         identify_closed_loop(plant, infl, ref, trajectory=r_infl.simulation),
         identify_closed_loop(plant, vent, ref, trajectory=r_vent1.simulation),
     )
-    pq = pq_analysis(
-        infl.design.controller, vent.design.controller, list(infl.plants), list(vent.plants), list(infl.design.taus_s)
-    )
+    both = [tau for tau in infl.design.taus_s if tau in vent.design.taus_s]  # the points both designs kept
+    pq = pq_analysis(infl.design.controller, vent.design.controller, infl.plants_at(both), vent.plants_at(both), both)
     tick(THESIS_STAGES[4])
     c1, c2 = infl.design.controller, vent.design.controller
     sweeps = {

@@ -22,9 +22,9 @@ from ..sysid import (
     identify_point,
     to_continuous,
 )
-from ..sysid.experiments import Channel, StepDesign, run_step_experiments
+from ..sysid.experiments import Channel, StepDesign, fitting_points, run_step_experiments
 from .loopshaping import DesignCriteria, LoopShapingController
-from .tuning import ControllerDesign, evaluate_design, gain_for_bandwidth, tune
+from .tuning import ControllerDesign, design_sign, evaluate_design, gain_for_bandwidth, tune
 
 __all__ = ["CHANNELS", "DEFAULT_INPUT_LIMITS", "THESIS_INTEGRATOR_HZ", "InputDesign", "design_input", "design_inputs"]
 
@@ -48,6 +48,11 @@ class InputDesign:
     def channel(self) -> Channel:
         """The input."""
         return self.identification.channel
+
+    def plants_at(self, taus_s: Sequence[float]) -> list[control.StateSpace]:
+        """The design's models at the operating points ``taus_s`` (each must be one it was designed on)."""
+        by_tau = dict(zip(self.design.taus_s, self.plants, strict=True))
+        return [by_tau[tau] for tau in taus_s]
 
 
 def design_input(
@@ -149,6 +154,33 @@ def _disk_key(model: Plant, key: str) -> bytes:
     return digest.hexdigest().encode()
 
 
+def acting_models(ident: Identification, channel: Channel) -> tuple[list[IdentifiedModel], tuple[str, ...]]:
+    """The operating-point models one controller is designed on, and those left out with why.
+
+    A controller has one sign: it needs every model it is designed on to
+    answer its input the same way. Where the models disagree in sign (a
+    crash of another car, whose head meets the bag late, or an operating
+    point after the head has left the bag) those of the design's sign
+    (:func:`~.tuning.design_sign`: the channel's physical sign where any
+    model has it) are kept and the others left out, each named with its
+    gain. The design never refuses a crash for its models' signs; what it
+    left out is listed in the design's ``unmet``.
+    """
+    gains = [m.summary.gain for m in ident.models]
+    wanted = design_sign(gains, channel.expected_sign)
+    kept = [m for m, g in zip(ident.models, gains, strict=True) if np.sign(g) == wanted]
+    if not kept:
+        raise ParameterError(f"the {channel.name} models all have zero gain: the input does not reach the head")
+    notes = tuple(
+        f"{m.tau_s * 1e3:g} ms: left out, its gain {g:.4g} has the other sign than the design's"
+        for m, g in zip(ident.models, gains, strict=True)
+        if np.sign(g) != wanted
+    )
+    if wanted != channel.expected_sign:
+        notes = (f"every model's gain has the sign opposite to the {channel.name}'s physical one", *notes)
+    return kept, notes
+
+
 def _design(
     model: Plant,
     channel: Channel,
@@ -159,10 +191,17 @@ def _design(
     criteria: DesignCriteria | None,
     step_design: StepDesign | None,
 ) -> InputDesign:
+    short: tuple[str, ...] = ()
+    if identification is None and step_design is None:  # the default points, less those this crash cannot have
+        base = baseline if baseline is not None else model.simulate()
+        step_design, short = fitting_points(model, StepDesign(), channel, base)
+        baseline = base
     ident = identification or identify(model, channel, step_design, baseline=baseline)
-    plants = tuple(to_continuous(m.realization.system) for m in ident.models)
-    sampled = [m.realization.system for m in ident.models]  # the discrete models, as the loop runs on them
-    taus = [m.tau_s for m in ident.models]
+    models, left_out = acting_models(ident, channel)
+    left_out = short + left_out
+    plants = tuple(to_continuous(m.realization.system) for m in models)
+    sampled = [m.realization.system for m in models]  # the discrete models, as the loop runs on them
+    taus = [m.tau_s for m in models]
     nyquist = 0.5 / model.info.control_dt_s
     name = "inflator" if isinstance(channel, InflatorChannel) else "vent"
     structure = LoopShapingController(gain=1.0, integrator_hz=THESIS_INTEGRATOR_HZ[name])
@@ -173,6 +212,7 @@ def _design(
     else:
         k = gain_for_bandwidth(structure, plants, target_bandwidth_hz, nyquist_hz=nyquist)
         design = evaluate_design(structure.with_gain(k), plants, taus, criteria, sampled_plants=sampled)
+    design = replace(design, left_out=left_out)
     unstable = [f"{tau * 1e3:g} ms" for tau, m in zip(design.taus_s, design.margins, strict=True) if not m.stable]
     if unstable:
         c = design.controller

@@ -29,10 +29,13 @@ from ..crash.occupants import OCCUPANTS, with_occupant
 from ..crash.pulse import AnalyticPulse, BarrierPulse
 from ..crash.scenario import Scenario
 from ..errors import ParameterError
-from ..sysid import IdentifiedModel
+from ..sysid import IdentifiedModel, InflatorChannel, VentChannel
 from ..sysid.summary import to_continuous
 from .loopshaping import DesignCriteria, LoopShapingController
-from .tuning import ControllerDesign, evaluate_design, tune
+from .tuning import ControllerDesign, design_sign, evaluate_design, tune
+
+_SIGNS = {"inflator": InflatorChannel.expected_sign, "vent": VentChannel.expected_sign}
+"""Each input's physical sign, which a model set's design keeps where any model has it."""
 
 __all__ = [
     "ENVELOPE_SPEEDS_KMH",
@@ -114,7 +117,7 @@ class ModelSet:
     ) -> ModelSet:
         """The set of ``models`` with the unusable ones left out (see the class docstring)."""
         signs = [float(np.sign(m.summary.gain)) for m in models]
-        majority = 1.0 if signs.count(1.0) >= signs.count(-1.0) else -1.0
+        majority = design_sign([m.summary.gain for m in models], _SIGNS.get(name, float("nan")))
         kept, left = [], []
         for label, m, sign, occupant in zip(labels, models, signs, occupants, strict=True):
             if not m.fit_percent >= MIN_FIT_PERCENT:

@@ -32,7 +32,7 @@ from .loopshaping import (
 )
 from .sampled import sampled_loop_margins, sampled_plant_response
 
-__all__ = ["ControllerDesign", "evaluate_design", "gain_for_bandwidth", "plant_sign", "tune"]
+__all__ = ["ControllerDesign", "design_sign", "evaluate_design", "gain_for_bandwidth", "plant_sign", "tune"]
 
 
 def plant_sign(plants: Sequence[control.StateSpace]) -> float:
@@ -44,6 +44,21 @@ def plant_sign(plants: Sequence[control.StateSpace]) -> float:
             f"the operating-point models disagree in sign ({sorted(signs)}); one controller cannot fit"
         )
     return signs.pop()
+
+
+def design_sign(gains: Sequence[float], expected: float) -> float:
+    """The sign one controller is designed for over models of static gains ``gains``.
+
+    ``expected`` (the input's physical sign,
+    :attr:`~active_airbag.sysid.InflatorChannel.expected_sign`) where any
+    model has it, else the sign most models share; models of the other sign
+    (or of zero gain) are left out of the design.
+    """
+    signs = [float(np.sign(g)) for g in gains]
+    if expected in signs:
+        return expected
+    nonzero = [s for s in signs if s != 0.0]
+    return 1.0 if nonzero.count(1.0) >= nonzero.count(-1.0) else -1.0
 
 
 def _plant_responses(plants: Sequence[control.StateSpace]) -> list[np.ndarray]:
@@ -143,6 +158,10 @@ class ControllerDesign:
     labels : tuple of str
         A name per model (a model set over the envelope: occupant, speed, operating point); the
         operating point by default.
+    left_out : tuple of str
+        Models the design was not made on, each with why (an operating point whose gain has the
+        other sign: the input does not act on the head there as on the others); listed first in
+        ``unmet``.
     """
 
     controller: LoopShapingController
@@ -151,6 +170,7 @@ class ControllerDesign:
     criteria: DesignCriteria
     discrete_margins: tuple[LoopMargins, ...] = ()
     labels: tuple[str, ...] = ()
+    left_out: tuple[str, ...] = ()
 
     def _names(self) -> tuple[str, ...]:
         return self.labels or tuple(f"{tau * 1e3:g} ms" for tau in self.taus_s)
@@ -159,7 +179,8 @@ class ControllerDesign:
     def unmet(self) -> list[str]:
         """Every criterion missed, with its operating point; misses of the sampled loop marked so."""
         names = self._names()
-        out = [f"{n}: {u}" for n, m in zip(names, self.margins, strict=True) for u in m.unmet(self.criteria)]
+        out = list(self.left_out)
+        out += [f"{n}: {u}" for n, m in zip(names, self.margins, strict=True) for u in m.unmet(self.criteria)]
         out += [
             f"{n}, sampled loop: {u}"
             for n, m in zip(names, self.discrete_margins, strict=False)
@@ -187,6 +208,7 @@ class ControllerDesign:
             "discrete_margins": [
                 _margins_json(tau, m, n) for tau, m, n in zip(self.taus_s, self.discrete_margins, names, strict=False)
             ],
+            "left_out": list(self.left_out),
             "unmet": self.unmet,
         }
 

@@ -130,7 +130,8 @@ def _fig_pq(points: list[PqPoint], infl: InputDesign, vent: InputDesign, path: P
     c2 = vent.design.controller.frequency_response(f)
     fig, axes = new_figure(8, 6, 2, 1, sharex=True, margins=Margins(hspace=0.25))
     am, ap = axes[:, 0]
-    for p1, p2, pt in zip(infl.plants, vent.plants, points, strict=True):
+    taus = [pt.tau_s for pt in points]
+    for p1, p2, pt in zip(infl.plants_at(taus), vent.plants_at(taus), points, strict=True):
         w = 2 * np.pi * f
         h1 = np.squeeze(control.frequency_response(p1, w).complex)
         h2 = np.squeeze(control.frequency_response(p2, w).complex)

@@ -20,7 +20,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -56,6 +57,8 @@ class InflatorChannel:
     name: str = "inflator"
     unit: str = "kg/s"
     default_horizons_s: tuple[tuple[float, float], ...] = ((0.070, 0.098), (0.080, 0.097))
+    expected_sign: ClassVar[float] = -1.0
+    """More gas, more pressure, more deceleration: the head's acceleration (forward positive) falls."""
 
     def perturb(
         self, phi: FloatArray, vent: FloatArray, t: FloatArray, tau: float, delta: float, *, vent_ref: float
@@ -76,6 +79,8 @@ class VentChannel:
     name: str = "vent"
     unit: str = "fraction of A_v,0"
     default_horizons_s: tuple[tuple[float, float], ...] = ((0.080, 0.098),)
+    expected_sign: ClassVar[float] = 1.0
+    """A larger vent, less pressure, less deceleration: the head's acceleration rises."""
 
     def perturb(
         self, phi: FloatArray, vent: FloatArray, t: FloatArray, tau: float, delta: float, *, vent_ref: float
@@ -301,6 +306,36 @@ def window_end(design: StepDesign, tau: float, channel: Channel, contact_end_s: 
     return horizon
 
 
+MIN_WINDOW_SAMPLES = 21
+"""Samples a response window needs for the Hankel realization: 2 x (order 8 + 2) + 1."""
+
+
+def fitting_points(
+    model: Plant, design: StepDesign, channel: Channel, baseline: SimulationResult
+) -> tuple[StepDesign, tuple[str, ...]]:
+    """``design`` less the operating points whose window is too short on this crash, and a note for each.
+
+    On a crash whose head leaves the bag early (a short, hard pulse) the
+    last operating points' windows end before they hold
+    :data:`MIN_WINDOW_SAMPLES` samples: the input no longer reaches the
+    head there. The design path identifies at the others instead of
+    refusing the crash. Where none fits, ``design`` is returned unchanged
+    (its identification then says why it cannot run).
+    """
+    released = contact_end(baseline)
+    dt = model.info.control_dt_s
+    keep, notes = [], []
+    for tau in design.operating_points_s:
+        window = window_end(design, tau, channel, released)
+        if round((window - tau) / dt) + 1 >= MIN_WINDOW_SAMPLES:
+            keep.append(tau)
+        else:
+            notes.append(f"{tau * 1e3:g} ms: left out, the head leaves the bag at {window * 1e3:g} ms")
+    if not keep or not notes:
+        return design, ()
+    return replace(design, operating_points_s=tuple(keep)), tuple(notes)
+
+
 def _check_points(model: Plant, design: StepDesign, channel: Channel, contact_end_s: float | None) -> None:
     end = float(model.instants()[-1])
     dt = model.info.control_dt_s
@@ -314,7 +349,7 @@ def _check_points(model: Plant, design: StepDesign, channel: Channel, contact_en
             raise ParameterError(f"horizon {horizon * 1e3:g} ms at tau = {tau * 1e3:g} ms ends after the run")
         window = window_end(design, tau, channel, contact_end_s)
         samples = round((window - tau) / dt) + 1
-        if samples < 21:
+        if samples < MIN_WINDOW_SAMPLES:
             ended = "" if window == horizon else f" (the head leaves the bag at {window * 1e3:g} ms)"
             raise ParameterError(
                 f"horizon {window * 1e3:g} ms at tau = {tau * 1e3:g} ms gives {samples} samples{ended}; "
