@@ -81,7 +81,7 @@ def test_two_independent_optimisers_find_the_same_bound_far_below_the_convention
 
 
 def test_bound_options_are_checked(finite_model):
-    with pytest.raises(ParameterError, match="bound.optimizer"):
+    with pytest.raises(ParameterError, match=r"bound\.optimizer"):
         BoundOptions(optimizer="nelder-mead")
     with pytest.raises(ParameterError, match="last_knot_s"):
         BoundOptions(start_s=0.05, last_knot_s=0.04)

@@ -10,12 +10,14 @@ import sys
 import time
 from pathlib import Path
 
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
+from active_airbag._version import __version__
 from active_airbag.errors import ParameterError, ScenarioError
 from active_airbag.studies import load_study, read_results, run_study, study_points
-from active_airbag.studies.columns import FIGURE_COLUMNS, KEY_COLUMNS
+from active_airbag.studies.columns import CONTROL_TYPES, FIGURE_COLUMNS, KEY_COLUMNS
 
 AIRBAG = str(Path(sys.executable).parent / "airbag")
 
@@ -81,7 +83,15 @@ def test_rows_are_deterministic_and_a_bad_point_is_a_row(tmp_path):
     run_study(spec, str(tmp_path / "b"), workers=0)
     a, b = (sorted(read_results(tmp_path / d).to_pylist(), key=lambda r: r["run_key"]) for d in "ab")
     assert a == b and len(a) == 4
-    assert set(KEY_COLUMNS) | set(FIGURE_COLUMNS) | {"seat", "occupant.knee_gap_m"} == set(a[0])
+    # a study of the conventional airbag alone has no controlled run's columns (they would be null in every row)
+    assert set(KEY_COLUMNS) | (set(FIGURE_COLUMNS) - set(CONTROL_TYPES)) | {"seat", "occupant.knee_gap_m"} == set(a[0])
+    table = read_results(tmp_path / "a")  # self-describing: the toolkit's version, the study, every unit
+    assert table.schema.metadata[b"active_airbag.version"].decode() == __version__
+    assert table.schema.metadata[b"active_airbag.study"] == f"{spec.name}-v{spec.version}".encode()
+    units = {f.name: f.metadata[b"unit"].decode() for f in table.schema if f.metadata and b"unit" in f.metadata}
+    assert {f.name for f in table.schema if pa.types.is_floating(f.type)} == set(units)
+    assert units["occupant.knee_gap_m"] == "m" and units["hic36"] == "1" and units["peak_head_decel_mps2"] == "m/s^2"
+    assert units["t_peak_ms"] == "ms" and units["impact_speed_kmh"] == "km/h" and units["hic15_ratio"] == "1"
     bad = [r for r in a if r["status"] != "ok"]
     assert len(bad) == 1 and bad[0]["status"] == "invalid" and "knees into the bolster" in bad[0]["error"]
     assert bad[0]["hic36"] is None and bad[0]["seat"] == "forward"

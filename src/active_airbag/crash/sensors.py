@@ -91,6 +91,23 @@ _MAGNITUDE_RANGE = {
 }
 """Allowed magnitude of each kind (SI, module docstring)."""
 
+FAULT_MAGNITUDE_UNITS = {
+    "none": "1",
+    "sensor_bias": "m/s^2",
+    "sensor_drift": "m/s^3",
+    "sensor_gain": "1",
+    "sensor_noise": "m/s^2",
+    "sensor_dropout": "s",
+    "sensor_stuck": "s",
+    "sensor_saturation": "m/s^2",
+    "vent_slow": "1",
+    "vent_stuck_open": "1",
+    "vent_stuck_closed": "1",
+    "inflator_late": "s",
+    "inflator_weak": "1",
+}
+"""The unit of each kind's magnitude (module docstring)."""
+
 
 @dataclass(frozen=True, kw_only=True)
 class SensorParams:

@@ -11,7 +11,7 @@ from dataclasses import fields
 
 from ..evaluation import CrashSummary, InjuryTable
 
-__all__ = ["CONTROL_TYPES", "FIGURE_COLUMNS", "FIGURE_TYPES", "KEY_COLUMNS", "RATIOS"]
+__all__ = ["CONTROL_TYPES", "FIGURE_COLUMNS", "FIGURE_TYPES", "KEY_COLUMNS", "RATIOS", "column_unit"]
 
 
 KEY_COLUMNS = ("occupant", "seat", "impact_speed_kmh", "fault", "strategy", "reference", "run_key", "status", "error")
@@ -43,6 +43,7 @@ CONTROL_TYPES = {
     "control_start_ms": "float",
     "tracking_in_band_percent": "float",
     "fault_magnitude": "float",
+    "fault_magnitude_unit": "string",
     "fault_onset_ms": "float",
     "feedback": "string",
     "estimate_error_rms_mps2": "float",
@@ -56,9 +57,9 @@ CONTROL_TYPES = {
 }
 """The figures of a controlled run's own (empty for the conventional airbag): the conventional airbag's HIC36
 on the same crash, the reference's perfect-tracking HIC36, its plateau and what limits it, the tracking; the
-scenario's fault (magnitude SI, onset), what the loop fed back, its estimate's error against the true head
-acceleration, whether, when and why its monitor tripped and where it fell back, and when it fired the
-emergency vent and its stop guard first acted
+scenario's fault (magnitude SI, its unit by kind, onset), what the loop fed back, its estimate's error
+against the true head acceleration, whether, when and why its monitor tripped and where it fell back, and
+when it fired the emergency vent and its stop guard first acted
 (:class:`~active_airbag.loop.single.SupervisionOutcome`)."""
 
 
@@ -76,3 +77,67 @@ FIGURE_TYPES = _figure_types()
 """Every figure column (the ``airbag simulate --json`` names, ``*_ratio`` = criterion / the dummy's limit)."""
 
 FIGURE_COLUMNS = tuple(FIGURE_TYPES)
+
+
+_SUFFIX_UNITS = (
+    ("_n_per_s", "N/s"),
+    ("_kg_per_s", "kg/s"),
+    ("_mps2", "m/s^2"),
+    ("_mps", "m/s"),
+    ("_kmh", "km/h"),
+    ("_ms", "ms"),
+    ("_m2", "m^2"),
+    ("_nm", "N m"),
+    ("_pa", "Pa"),
+    ("_percent", "%"),
+    ("_ratio", "1"),
+    ("_kg", "kg"),
+    ("_hz", "Hz"),
+    ("_rad", "rad"),
+    ("_n", "N"),
+    ("_m", "m"),
+    ("_s", "s"),
+    ("_g", "g"),
+    ("_k", "K"),
+)
+"""Units of the toolkit's name suffixes (SI, or the edge units a name says: ``_ms``, ``_kmh``)."""
+
+_DIMENSIONLESS = {"hic36", "hic15", "nij", "head_ais3_risk", "conventional_hic36", "reference_hic36"}
+
+
+def column_unit(name: str) -> str | None:
+    """The unit of a numeric study column, from its name (``1`` for a dimensionless one); None where unknown.
+
+    A ``group.field`` axis takes its field's unit: the name's suffix, else the unit its parameter's
+    description gives in brackets (``[-]`` is dimensionless). ``fault_magnitude``'s unit depends on the
+    fault's kind: it is ``fault_magnitude_unit``'s value in each row.
+    """
+    if name in _DIMENSIONLESS:
+        return "1"
+    if name == "fault_magnitude":
+        return "see fault_magnitude_unit"
+    field = name.rsplit(".", 1)[-1]
+    for suffix, unit in _SUFFIX_UNITS:
+        if field.endswith(suffix):
+            return unit
+    if "." in name:
+        return _documented_unit(*name.split(".", 1))
+    return None
+
+
+def _documented_unit(group: str, field: str) -> str | None:
+    """The bracketed unit in the description of scenario parameter ``group.field`` (``[-]``: ``1``)."""
+    import dataclasses
+    import re
+
+    from ..crash.scenario import Scenario
+
+    owners = {f.name: f.default_factory for f in dataclasses.fields(Scenario) if callable(f.default_factory)}
+    if group not in owners:
+        return None
+    for f in dataclasses.fields(owners[group]()):
+        if f.name == field:
+            found = re.findall(r"\[([^\]]+)\]", str(f.metadata.get("doc", "")))
+            if found:
+                return "1" if found[-1] == "-" else found[-1]
+    return None

@@ -12,11 +12,13 @@ import hashlib
 import time
 from typing import Any
 
+from .._version import __version__
 from ..crash.model import CrashModel
+from ..crash.sensors import FAULT_MAGNITUDE_UNITS
 from ..errors import AirbagError, ParameterError, SimulationDivergedError
 from ..evaluation import CrashSummary, summarize
 from ..plant import SimulationResult
-from .columns import CONTROL_TYPES, FIGURE_COLUMNS, FIGURE_TYPES, KEY_COLUMNS, RATIOS
+from .columns import CONTROL_TYPES, FIGURE_COLUMNS, FIGURE_TYPES, KEY_COLUMNS, RATIOS, column_unit
 from .spec import FMU_AXIS_PREFIX, RunPoint, StudySpec, apply_point
 
 __all__ = [
@@ -153,6 +155,7 @@ def _run_scenario(spec: StudySpec, point: RunPoint, scenario: Any, row: dict[str
     row["tracking_in_band_percent"] = run.tracking_in_band_percent
     if scenario.fault.kind != "none":
         row["fault_magnitude"] = scenario.fault.magnitude
+        row["fault_magnitude_unit"] = FAULT_MAGNITUDE_UNITS[scenario.fault.kind]
         row["fault_onset_ms"] = scenario.fault.onset_s * 1e3
     sup = run.supervision.to_json()
     row.update({k: sup[k] for k in ("feedback", "estimate_error_rms_mps2", "estimate_error_peak_mps2", "detected")})
@@ -200,5 +203,16 @@ def schema(spec: StudySpec) -> Any:
     keys = {"impact_speed_kmh": pa.float64()}
     cols += [(k, keys.get(k, pa.string())) for k in KEY_COLUMNS if k not in {c for c, _ in cols}]
     kept = FIGURE_COLUMNS if spec.outputs is None else spec.outputs
+    if not spec.controlled:  # a study of the conventional airbag alone: no controlled run's columns, all null
+        kept = tuple(k for k in kept if k not in CONTROL_TYPES)
     cols += [(k, types[FIGURE_TYPES[k]]) for k in kept]
-    return pa.schema(cols)
+    fields = []
+    for name, kind in cols:
+        unit = column_unit(name) if kind == pa.float64() else None
+        fields.append(pa.field(name, kind, metadata={"unit": unit} if unit is not None else None))
+    meta = {
+        "active_airbag.version": __version__,
+        "active_airbag.study": f"{spec.name}-v{spec.version}",
+        "active_airbag.units": "each numeric column's field metadata 'unit' (1: dimensionless)",
+    }
+    return pa.schema(fields, metadata=meta)
