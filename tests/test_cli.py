@@ -231,3 +231,24 @@ def test_the_version_and_the_module_entry_point(capsys):
     assert done.value.code == 0 and capsys.readouterr().out.strip() == f"airbag {active_airbag.__version__}"
     run = subprocess.run([sys.executable, "-m", "active_airbag", "--help"], capture_output=True, text=True, check=False)
     assert run.returncode == 0 and run.stdout.startswith("usage: airbag")
+
+
+def test_progress_on_a_log_is_one_line_at_a_time_and_quiet_is_silent(capsys, monkeypatch):
+    """stderr that is not a terminal (CI, a cluster job, a log file): tqdm's redraws become lines, at most one per
+    interval (here 0 s); ``--quiet`` (enabled=False) prints nothing."""
+    import time
+
+    from active_airbag.cli import _common
+
+    monkeypatch.setattr(_common, "LOG_INTERVAL_S", 0.0)
+    bar = _common.StudyProgress(enabled=True, label="sweep")
+    for done in range(1, 5):
+        bar(done, 1, 4, 0.0)
+        time.sleep(0.01)
+    lines = capsys.readouterr().err.splitlines()
+    assert lines and all(line.startswith("sweep:") and "\r" not in line for line in lines)
+    assert "4/4" in lines[-1] and "1 failed" in lines[-1]
+    quiet = _common.ProgressBar("bound", enabled=False)
+    for done in range(1, 5):
+        quiet(done, 4)
+    assert capsys.readouterr().err == ""

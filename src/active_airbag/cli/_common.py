@@ -6,7 +6,7 @@ import argparse
 import math
 import sys
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn, TextIO
 
 from ..constants import GRAVITY_MPS2
 from ..crash.model import CrashModel
@@ -112,62 +112,89 @@ def designs_of(
     )
 
 
-class ProgressBar:
-    """A one-line progress bar on stderr (only when it is a terminal, or forced)."""
+class _Lines:
+    """A text stream for a log: each of tqdm's carriage-return redraws becomes one line."""
 
-    def __init__(self, label: str, *, enabled: bool) -> None:
-        self.label = label
-        self.enabled = enabled
+    def __init__(self, stream: TextIO) -> None:
+        self.stream = stream
+
+    def write(self, text: str) -> int:
+        for part in text.replace("\r", "\n").split("\n"):
+            if part.strip():
+                self.stream.write(part.strip() + "\n")
+        return len(text)
+
+    def flush(self) -> None:
+        self.stream.flush()
+
+
+LOG_INTERVAL_S = 5.0
+"""On a stderr that is not a terminal (a log, CI, a cluster job): a progress line at most this often, the first
+after this long (a command done sooner prints none)."""
+
+
+def _tqdm(label: str, total: int, unit: str) -> Any:
+    """A tqdm bar on stderr: redrawn on a terminal, one line every ``LOG_INTERVAL_S`` elsewhere."""
+    from tqdm import tqdm
+
+    if sys.stderr.isatty():
+        return tqdm(total=total, desc=label, unit=unit, file=sys.stderr, leave=True, dynamic_ncols=True)
+    return tqdm(
+        total=total,
+        desc=label,
+        unit=unit,
+        file=_Lines(sys.stderr),
+        mininterval=LOG_INTERVAL_S,
+        maxinterval=LOG_INTERVAL_S,
+        delay=LOG_INTERVAL_S,
+        ascii=True,
+        ncols=80,
+        leave=True,
+    )
+
+
+class ProgressBar:
+    """Progress of ``done`` of ``total`` steps (tqdm on stderr; nothing when not ``enabled``, e.g. ``--quiet``)."""
+
+    def __init__(self, label: str, *, enabled: bool, unit: str = "run") -> None:
+        self.label, self.enabled, self.unit = label, enabled, unit
+        self._bar: Any = None
 
     def __call__(self, done: int, total: int) -> None:
         if not self.enabled:
             return
-        width = 30
-        filled = int(width * done / max(total, 1))
-        sys.stderr.write(f"\r{self.label:<10} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}")
+        if self._bar is None:
+            self._bar = _tqdm(self.label, total, self.unit)
+        self._bar.total = total
+        self._bar.update(done - self._bar.n)
         if done >= total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
+            self._bar.close()
+            self._bar = None
 
 
 class StageBar:
-    """Progress of the stages of ``airbag reproduce`` on stderr."""
+    """Progress of the stages of ``airbag reproduce`` (tqdm on stderr), the stage's name beside it."""
 
     def __init__(self, *, enabled: bool) -> None:
-        self.enabled = enabled
+        self._bar = ProgressBar("reproduce", enabled=enabled, unit="stage")
 
     def __call__(self, label: str, done: int, total: int) -> None:
-        if self.enabled:
-            width = 30
-            filled = int(width * done / total)
-            sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {label:<34}")
-            if done >= total:
-                sys.stderr.write("\n")
-            sys.stderr.flush()
+        if self._bar._bar is not None:
+            self._bar._bar.set_postfix_str(label, refresh=False)
+        self._bar(done, total)
 
 
 class StudyProgress:
-    """runs done / failed / per second / ETA on one stderr line (a terminal), or a line every 5 s."""
+    """A study's runs done of all, with the failed ones and the rate (tqdm on stderr)."""
 
-    def __init__(self, *, enabled: bool, tty: bool) -> None:
-        self.enabled, self.tty, self.last = enabled, tty, -1e9
+    def __init__(self, *, enabled: bool, label: str = "sweep") -> None:
+        self._bar = ProgressBar(label, enabled=enabled)
 
     def __call__(self, done: int, failed: int, total: int, elapsed: float) -> None:
-        if not self.enabled or (not self.tty and elapsed - self.last < 5.0 and done < total):
-            return
-        self.last = elapsed
-        rate = done / elapsed if elapsed > 0 else 0.0
-        eta = (total - done) / rate if rate > 0 else float("nan")
-        width = 30
-        filled = int(width * done / max(total, 1))
-        line = (
-            f"sweep [{'#' * filled}{'.' * (width - filled)}] {done}/{total} runs, {failed} failed, "
-            f"{rate:.0f}/s, ETA {eta:.0f} s"
-        )
-        sys.stderr.write(("\r" + line) if self.tty else line + "\n")
-        if self.tty and done >= total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
+        del elapsed  # tqdm keeps its own clock
+        if self._bar._bar is not None:
+            self._bar._bar.set_postfix_str(f"{failed} failed", refresh=False)
+        self._bar(done, total)
 
 
 def number(
@@ -235,6 +262,11 @@ def output_options(parser: argparse.ArgumentParser) -> None:
         metavar="NAME",
         help="a file in --out that is not the toolkit's but may be replaced (repeatable)",
     )
+
+
+def quiet_option(parser: argparse.ArgumentParser) -> None:
+    """--quiet: no progress on stderr (warnings and errors still print)."""
+    parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
 
 def plant_options(parser: argparse.ArgumentParser) -> None:

@@ -6,7 +6,6 @@ import argparse
 import contextlib
 import json
 import math
-import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -25,6 +24,7 @@ from ._common import (
     output_options,
     plant_of,
     plant_options,
+    quiet_option,
     warn,
 )
 
@@ -64,7 +64,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     model = plant_of(args)
     names = ["inflator", "vent"] if args.input == "both" else [args.input]
     out = output_folder(args, [n for name in names for n in figure_files(name)])
-    show = sys.stderr.isatty() and not args.json
+    show = not args.quiet
     with out or contextlib.nullcontext():
         found = identify_inputs(
             model,
@@ -103,7 +103,7 @@ def _cmd_design_envelope(args: argparse.Namespace) -> int:
     names = ["inflator", "vent"] if args.input == "both" else [args.input]
     out = output_folder(args, [envelope_figure_name(n) for n in names])
     cases = envelope_cases()
-    bar = ProgressBar("envelope", enabled=sys.stderr.isatty() and not args.json)
+    bar = ProgressBar("envelope", enabled=not args.quiet, unit="case")
     done = [0]
 
     def tick(label: str) -> None:
@@ -278,7 +278,7 @@ def _cmd_bound(args: argparse.Namespace) -> int:
     model = CrashModel(scenario)
     out = output_folder(args, ["bound.csv", "bound.png"])
     with out or contextlib.nullcontext():
-        bound = achievable_bound(model, options, progress=ProgressBar("bound", enabled=sys.stderr.isatty()))
+        bound = achievable_bound(model, options, progress=ProgressBar("bound", enabled=not args.quiet))
         if out is not None:
             write_bound_csv(bound, out.staging / "bound.csv")
             plot_bound(bound, out.staging / "bound.png")
@@ -301,7 +301,7 @@ def _cmd_bound(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    bar = StageBar(enabled=sys.stderr.isatty())
+    bar = StageBar(enabled=not args.quiet)
     plant = plant_of(args) if args.plant else None
     scenario = None if plant is not None else resolve_scenario(args.scenario)
     if scenario is not None:
@@ -333,6 +333,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     ide.add_argument("--out", help="folder for the figures (PNG)")
     output_options(ide)
     ide.add_argument("--json", action="store_true", help="print one JSON object")
+    quiet_option(ide)
     ide.set_defaults(func=_cmd_identify)
     des = sub.add_parser("design", help="identify, design the reference and the loop-shaping controllers")
     des.add_argument("--input", choices=("inflator", "vent", "both"), default="both")
@@ -350,6 +351,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     output_options(des)
     des.add_argument("--json", action="store_true", help="print one JSON object")
+    quiet_option(des)
     des.set_defaults(func=_cmd_design)
     act = sub.add_parser(
         "actuators",
@@ -391,6 +393,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     bnd.add_argument("--out", help="folder for bound.csv (the schedule) and bound.png")
     output_options(bnd)
     bnd.add_argument("--json", action="store_true", help="print one JSON object")
+    quiet_option(bnd)
     bnd.set_defaults(func=_cmd_bound)
     rep = sub.add_parser("reproduce", help="reproduce the thesis end to end into a report (the main job)")
     rep.add_argument("--out", default="airbag-report", help="report folder (default: ./airbag-report)")
@@ -399,4 +402,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     rep.add_argument(
         "--no-figures", action="store_true", help="skip the figures (tables, CSV series and summary.json only)"
     )
+    quiet_option(rep)
     rep.set_defaults(func=_cmd_reproduce)

@@ -8,15 +8,14 @@ import json
 import sys
 import tempfile
 
-from ._common import StudyProgress, onset_ms
+from ._common import StudyProgress, onset_ms, quiet_option
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from ..studies import load_study, run_study
 
     spec = load_study(args.study)
-    tty = sys.stderr.isatty()
-    bar = StudyProgress(enabled=not args.json or tty, tty=tty)
+    bar = StudyProgress(enabled=not args.quiet)
     outcome = run_study(
         spec, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume, progress=bar
     )
@@ -51,12 +50,9 @@ def _cmd_faults(args: argparse.Namespace) -> int:
     from ..studies.faults import ONSETS_S, run_campaign
 
     onsets = tuple(t / 1e3 for t in args.onset_ms) if args.onset_ms else ONSETS_S
-    tty = sys.stderr.isatty()
 
     def progress(name: str) -> StudyProgress:
-        if tty and not args.json:
-            sys.stderr.write(f"faults on the {name}:\n")
-        return StudyProgress(enabled=tty, tty=tty)
+        return StudyProgress(enabled=not args.quiet, label=f"faults, {name}")
 
     with contextlib.ExitStack() as stack:
         folder = args.out or stack.enter_context(tempfile.TemporaryDirectory(prefix="airbag-faults-"))
@@ -108,6 +104,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     sw.add_argument("--resume", action="store_true", help="go on with the study in --out, skipping the runs it holds")
     sw.add_argument("--json", action="store_true", help="print study.json's content")
+    quiet_option(sw)
     sw.set_defaults(func=_cmd_sweep)
     swr = sub.add_parser("sweep-report", help="draw a study folder's envelope into DIR/envelope.html")
     swr.add_argument("folder", help="the study folder of airbag sweep")
@@ -124,4 +121,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     fl.add_argument("--workers", type=int, help="worker processes of the local cluster (one per core; 0: here)")
     fl.add_argument("--resume", action="store_true", help="go on with the campaign in --out")
     fl.add_argument("--json", action="store_true", help="print the cases as a JSON list")
+    quiet_option(fl)
     fl.set_defaults(func=_cmd_faults)
