@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from collections.abc import Callable
@@ -27,6 +28,8 @@ import pytest
 from active_airbag.outputs import MANIFEST
 
 AIRBAG = str(Path(sys.executable).parent / "airbag")
+PROGRESS_LINE = re.compile(r"^[\w ,.-]+: +\d+%\|")
+"""A tqdm progress line on a log: ``reproduce:  44%|####8      | 4/9 [00:21<00:27, ...]``."""
 PULSE = "t_s,accel_g\n0,0\n0.02,-30\n0.05,-25\n0.09,0\n"
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("bad-inputs")]  # one process runs the cases
 
@@ -425,7 +428,8 @@ def test_bad_input_gives_one_line(outcomes, name):
     folder, done = outcomes[name]
     assert "Traceback" not in done.stderr, done.stderr
     assert done.returncode == case.status, (done.returncode, done.stderr)
-    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    # progress lines (one every few seconds on a stderr that is not a terminal) are not messages
+    lines = [line for line in done.stderr.splitlines() if line.strip() and not PROGRESS_LINE.match(line)]
     if case.status == 2:
         assert len(lines) == 1 and lines[0].startswith("airbag"), lines
         assert case.expect in lines[0], lines[0]

@@ -200,3 +200,32 @@ def test_importing_the_injury_criteria_loads_neither_the_crash_model_nor_numba_n
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip() == ""
+
+
+def test_us_ncap_risks_follow_their_curves_and_the_stars_their_bounds():
+    import math
+
+    from active_airbag.injury.ratings import NCAP_STAR_BOUNDS, fmvss208_verdict, us_ncap_rating
+
+    zero = {"hic15": 0.0, "nij": 0.0, "neck_tension_n": 0.0, "neck_compression_n": 0.0, "femur_n": 0.0}
+    half_chest = (10.5456 / 1.568) ** (1 / 0.4612) * 1e-3  # where the chest curve crosses 50 %
+    r = us_ncap_rating(**zero, chest_deflection_m=half_chest)
+    assert r.chest == pytest.approx(0.5, abs=1e-12) and r.head == 0.0
+    assert r.neck == pytest.approx(1 / (1 + math.exp(3.2269)))  # Nij's curve is not zero at Nij = 0
+    assert r.femur == pytest.approx(1 / (1 + math.exp(5.7949)))
+    assert r.joint == pytest.approx(1 - (1 - r.neck) * (1 - r.chest) * (1 - r.femur), rel=1e-12)
+    assert r.relative_risk == pytest.approx(r.joint / 0.15) and r.stars == 1
+    femur = us_ncap_rating(**{**zero, "femur_n": 5794.9 / 0.5196}, chest_deflection_m=0.0)
+    assert femur.femur == pytest.approx(0.5)
+    neck = us_ncap_rating(**{**zero, "nij": 3.2269 / 1.9688, "neck_tension_n": 1000.0}, chest_deflection_m=0.0)
+    assert neck.neck == pytest.approx(0.5)  # the largest of the three neck curves
+    for p_joint in (0.99 * 0.67 * 0.15, 0.67 * 0.15, 1.2 * 0.15, 2.0 * 0.15, 0.5):
+        chest_only = math.log(1 / p_joint - 1)  # 1 / (1 + exp(10.5456 - 1.568 d^0.4612)) = p_joint
+        d = ((10.5456 - chest_only) / 1.568) ** (1 / 0.4612) * 1e-3
+        no_neck = us_ncap_rating(**zero, chest_deflection_m=d)
+        others = 1 - (1 - no_neck.neck) * (1 - no_neck.femur)
+        expect = 5 - sum((1 - (1 - p_joint) * (1 - others)) / 0.15 >= b for b in NCAP_STAR_BOUNDS)
+        assert no_neck.stars == expect
+    verdict = fmvss208_verdict({"hic15": 0.5, "nij": 1.2, "femur_n": 1.0})
+    assert not verdict.passes and verdict.exceeded == {"nij": 1.2}
+    assert fmvss208_verdict({"hic15": 1.0}).passes  # at the limit passes

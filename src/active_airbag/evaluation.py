@@ -49,6 +49,7 @@ from .constants import GRAVITY_MPS2
 from .injury import clip_3ms, head_ais3_risk, hic15, hic36
 from .injury.limits import InjuryLimits, limit_ratios, limits_for
 from .injury.nij import nij
+from .injury.ratings import NCAP_DUMMIES, UsNcapRating, fmvss208_verdict, us_ncap_rating
 from .plant import SimulationResult
 from .signals import Output
 
@@ -198,8 +199,30 @@ class CrashSummary:
                 out[key] = value
         out.update(self.injury.to_json())
         head = {"hic15": self.hic15, "chest_3ms_clip_mps2": self.chest_3ms_clip_mps2}
-        out["limits"] = {**self.injury.limits.to_json(), "ratios": self.injury.ratios(head)}
+        ratios = self.injury.ratios(head)
+        out["limits"] = {**self.injury.limits.to_json(), "ratios": ratios}
+        out["fmvss208"] = fmvss208_verdict(ratios).to_json()
+        rating = self.us_ncap
+        out["us_ncap"] = rating.to_json() if rating is not None else None
         return out
+
+    @property
+    def us_ncap(self) -> UsNcapRating | None:
+        """The US NCAP frontal rating (:mod:`~.injury.ratings`); None for a dummy without its curves here or a
+        plant that lacks a criterion's channel."""
+        inj = self.injury
+        values = (inj.nij, inj.neck_tension_n, inj.neck_compression_n, inj.chest_deflection_m, inj.femur_n)
+        if inj.limits.dummy not in NCAP_DUMMIES or any(v is None for v in values):
+            return None
+        nij_value, tension, compression, deflection, femur = (float(v) for v in values if v is not None)
+        return us_ncap_rating(
+            hic15=self.hic15,
+            nij=nij_value,
+            neck_tension_n=tension,
+            neck_compression_n=compression,
+            chest_deflection_m=deflection,
+            femur_n=femur,
+        )
 
 
 @dataclass(frozen=True)

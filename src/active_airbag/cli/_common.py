@@ -68,6 +68,21 @@ def crash_table(summary: CrashSummary) -> str:
         ("peak lap belt force", "-" if inj.lap_belt_n is None else f"{inj.lap_belt_n / 1e3:.2f} kN"),
         ("limits", f"{lim.dummy}: {lim.source}"),
     ]
+    verdict = summary.to_json()["fmvss208"]
+    assert isinstance(verdict, dict)
+    over = ", ".join(f"{k} {v * 100:.0f} %" for k, v in verdict["exceeded"].items())
+    rows.append(("FMVSS 208", "pass" if verdict["pass"] else f"fail ({over} of the limit)"))
+    ncap = summary.us_ncap
+    rows.append(
+        (
+            "US NCAP (frontal)",
+            "- (curves for the 50th male only)"
+            if ncap is None
+            else f"{ncap.stars} stars (joint risk {ncap.joint * 100:.1f} %, relative risk {ncap.relative_risk:.2f}; "
+            f"head {ncap.head * 100:.1f}, neck {ncap.neck * 100:.1f}, chest {ncap.chest * 100:.1f}, "
+            f"femur {ncap.femur * 100:.1f} %)",
+        )
+    )
     width = max(len(r[0]) for r in rows)
     return "\n".join(f"{name:<{width}}  {value}" for name, value in rows)
 
