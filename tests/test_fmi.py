@@ -51,6 +51,57 @@ def test_the_exported_fmu_passes_fmpy_validation(fmu_path):
     assert float(names["control_dt_s"].start) == pytest.approx(1e-4)
 
 
+_FMPY_AS_USERS_RUN_IT = """
+import json, sys
+import fmpy
+from active_airbag.injury import hic36
+path = sys.argv[1]
+md = fmpy.read_model_description(path)
+reals = [v for v in md.modelVariables if v.type == "Real"]
+if sys.argv[2] == "bad-step":  # a second instance needs a process of its own
+    try:
+        fmpy.simulate_fmu(path, output_interval=1.5e-4)  # not a whole number of control periods
+        print(json.dumps("ran"))
+    except Exception as exc:
+        print(json.dumps(str(exc)))
+    sys.exit(0)
+r = fmpy.simulate_fmu(path)  # no inputs connected, the default experiment
+print(json.dumps({
+    "hic36": hic36(r["time"], r["head_accel"]).value, "stop": md.defaultExperiment.stopTime,
+    "step": md.defaultExperiment.stepSize, "once": md.coSimulation.canBeInstantiatedOnlyOncePerProcess,
+    "with_unit": sum(1 for v in reals if v.unit) / len(reals),
+    "described": all(v.description for v in md.modelVariables),
+    "parameters": [v.name for v in md.modelVariables if v.causality == "parameter"],
+}))
+"""
+
+
+def test_the_fmu_runs_as_users_run_fmus(fmu_path, model):
+    """``fmpy.simulate_fmu(path)`` with nothing connected: the conventional crash (the inputs' NaN start follows
+    the original schedule), the default experiment, a unit and a description on every variable, no parameter
+    that would change nothing, a refused step size; once per process (pythonfmu), so in a process of its own."""
+    import json
+    import subprocess
+    import sys
+
+    def run(mode: str) -> object:
+        done = subprocess.run(
+            [sys.executable, "-c", _FMPY_AS_USERS_RUN_IT, str(fmu_path), mode], capture_output=True, text=True
+        )
+        assert done.returncode == 0, done.stderr
+        return json.loads(done.stdout.strip().splitlines()[-1])
+
+    got = run("defaults")
+    assert isinstance(got, dict)
+    from active_airbag.evaluation import summarize
+
+    assert got["hic36"] == pytest.approx(summarize(model.simulate()).hic36, rel=0.01)
+    assert float(got["stop"]) == pytest.approx(model.info.end_time_s) and float(got["step"]) == pytest.approx(1e-4)
+    assert got["once"] is True and got["with_unit"] == 1.0 and got["described"]
+    assert got["parameters"] == []  # what describes the plant is a calculated parameter: read-only
+    assert "fmi2DoStep failed" in str(run("bad-step"))
+
+
 def test_the_fmu_plant_reproduces_the_embedded_crash(plant, model):
     assert plant.info.control_dt_s == model.info.control_dt_s
     assert plant.info.vent_reference_m2 == model.info.vent_reference_m2

@@ -73,5 +73,10 @@ def export_fmu(scenario: Scenario, path: str | Path, *, overwrite: bool = False)
             scenario = dataclasses.replace(scenario, pulse=embedded)
             project_files.append(csv)
         toml.write_text(scenario_to_toml(scenario, folder=folder), encoding="utf-8")
-        built = FmuBuilder.build_FMU(script, dest=folder / "out", project_files=project_files)
+        built = FmuBuilder.build_FMU(
+            script,
+            dest=folder / "out",
+            project_files=project_files,
+            canBeInstantiatedOnlyOncePerProcess=True,  # pythonfmu's embedded interpreter (slave module docstring)
+        )
         return write_file(target, Path(built).read_bytes(), overwrite=overwrite, option="FMU file")
