@@ -149,8 +149,10 @@ def test_envelope_v1_on_a_local_cluster(tmp_path, open_in_chromium, capsys, dask
     assert pq.read_table(out / "results.parquet").num_rows == 36
     assert main(["sweep-report", str(out)]) == 0
     page = open_in_chromium(out / "envelope.html", out / "envelope.png")
-    assert len(page["images"]) == 7
+    assert len(page["images"]) == 8  # seven criteria maps (HIC36, HIC15, chest 3 ms, deflection, Nij, femur, distance)
     assert all(done and w > 100 and h > 100 for done, w, h in page["images"]), page["images"]
+    text = (out / "envelope.html").read_text()
+    assert "<h1>Study envelope-v1</h1>" in text and "Failing runs (" in text and "worst by HIC36" in text
     assert page["errors"] == []
 
 
@@ -274,7 +276,7 @@ def test_a_controlled_study_beats_the_conventional_airbag_at_the_envelopes_corne
 
     page = write_envelope_report(tmp_path / "out").read_text()
     assert "Worst scenario" in page and "why:" in page and "HIC36 above the conventional airbag's in 0" in page
-    assert page.count("<img") == 2 + 7  # HIC36 per controlled group, then the conventional airbag's criteria
+    assert page.count("<img") == 2 + 8  # HIC36 per controlled group, then the conventional airbag's criteria
 
 
 def test_the_shipped_estimated_feedback_study_runs_on_the_estimate():
@@ -446,3 +448,20 @@ def test_an_empty_study_and_an_unknown_sample_key_are_named(tmp_path):
         load_study(_study(tmp_path, "[axes]\n"))
     with pytest.raises(ScenarioError, match=r"\[sample\] count: unknown key"):
         load_study(_study(tmp_path, "[sample]\ncount = 5\n[sample.ranges]\nimpact_speed_kmh = [32, 64]\n"))
+
+
+def test_a_study_of_a_measured_pulse_has_no_speed_axis_and_its_page_draws(tmp_path):
+    """Another car's pulse as a table: the rows have no impact speed; the page draws one column per map and
+    lists the failing and worst runs."""
+    from active_airbag.studies.report import write_envelope_report
+
+    pulse = tmp_path / "car.csv"
+    pulse.write_text("t_s,accel_g\n0,0\n0.02,-30\n0.05,-25\n0.09,0\n0.2,0\n")
+    (tmp_path / "car.toml").write_text('base = "thesis-baseline"\n[pulse]\nkind = "csv"\npath = "car.csv"\n')
+    f = tmp_path / "study.toml"
+    f.write_text('base = "car.toml"\nstrategies = ["conventional"]\n[axes]\nseat = ["mid", "rear"]\n')
+    run_study(load_study(f), str(tmp_path / "out"), workers=0)
+    rows = read_results(tmp_path / "out").to_pylist()
+    assert len(rows) == 2 and all(r["impact_speed_kmh"] is None and r["status"] == "ok" for r in rows)
+    page = write_envelope_report(tmp_path / "out").read_text()
+    assert page.count("<img") == 8 and "worst by HIC36" in page and "<td>-</td>" in page
