@@ -78,11 +78,11 @@ def test_a_causal_reference_that_starts_at_contact_reads_no_later_samples(barrie
 
 
 def test_simulate_designs_on_the_design_crash_so_two_crashes_equal_to_50_ms_get_the_same_commands(tmp_path):
-    """``airbag simulate --controller``'s default path: the controllers are the scenario file's base's, whatever
-    crash is run; with the causal reference the commands to 50 ms cannot depend on what comes after."""
-    import csv
-
-    from active_airbag.cli import main
+    """``airbag simulate --controller``'s default path (its design crash: the scenario file's base, whatever crash
+    is run): with the causal reference the commands to 50 ms cannot depend on what comes after."""
+    from active_airbag.controllers.strategies import OutputSwitching
+    from active_airbag.scenarios import design_scenario, load_scenario
+    from active_airbag.workflow import control_crash
 
     base = CrashModel(get_scenario(DEFAULT_SCENARIO))
     t, a = base.pulse.time_s, base.pulse.accel_mps2
@@ -93,17 +93,19 @@ def test_simulate_designs_on_the_design_crash_so_two_crashes_equal_to_50_ms_get_
         np.savetxt(pulse, np.column_stack([t, later]), delimiter=",", header="t_s,accel_mps2", comments="")
         scenario = tmp_path / f"{name}.toml"
         scenario.write_text(f'base = "{DEFAULT_SCENARIO}"\nname = "{name}"\n[pulse]\nkind = "csv"\npath = "{pulse}"\n')
-        out = tmp_path / f"out-{name}"
-        args = ["simulate", "--scenario", str(scenario), "--controller", "output-switching", "--out", str(out)]
-        assert main([*args, "--reference", "causal"]) == 0
-        with (out / "timeseries.csv").open() as fh:
-            rows = list(csv.DictReader(fh))
-        runs[name] = {k: np.array([float(r[k]) for r in rows]) for k in ("t_s", "inflator_kg_per_s", "vent_area_m2")}
-    before = runs["same"]["t_s"] < 0.050
-    after = runs["same"]["t_s"] > 0.055
-    for key in ("inflator_kg_per_s", "vent_area_m2"):
-        np.testing.assert_array_equal(runs["same"][key][before], runs["harder"][key][before])
-    assert np.any(runs["same"]["vent_area_m2"][after] != runs["harder"]["vent_area_m2"][after])  # the crashes part
+        design = CrashModel(design_scenario(str(scenario)))  # as simulate --scenario FILE chooses it
+        run = control_crash(
+            CrashModel(load_scenario(scenario)),
+            OutputSwitching(2 * 9.81),
+            reference=CausalReference(),
+            design_plant=design,
+        )
+        runs[name] = run.loop.simulation
+    same, harder = runs["same"], runs["harder"]
+    before, after = same.time_s < 0.050, same.time_s > 0.055
+    np.testing.assert_array_equal(same.inflator_kg_per_s[before], harder.inflator_kg_per_s[before])
+    np.testing.assert_array_equal(same.vent_area_m2[before], harder.vent_area_m2[before])
+    assert np.any(same.vent_area_m2[after] != harder.vent_area_m2[after])  # the crashes part
 
 
 def test_a_design_file_controls_its_own_crash_as_designed_and_others_with_a_causal_reference(tmp_path, capsys):

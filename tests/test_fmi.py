@@ -51,6 +51,16 @@ def test_the_exported_fmu_passes_fmpy_validation(fmu_path):
     assert float(names["control_dt_s"].start) == pytest.approx(1e-4)
 
 
+def _resources_of(fmu: Path) -> Path:
+    """The FMU's resources folder, extracted beside it."""
+    import zipfile
+
+    folder = fmu.parent / "extracted"
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(folder)
+    return folder / "resources"
+
+
 _FMPY_AS_USERS_RUN_IT = """
 import json, sys
 import fmpy
@@ -58,13 +68,6 @@ from active_airbag.injury import hic36
 path = sys.argv[1]
 md = fmpy.read_model_description(path)
 reals = [v for v in md.modelVariables if v.type == "Real"]
-if sys.argv[2] == "bad-step":  # a second instance needs a process of its own
-    try:
-        fmpy.simulate_fmu(path, output_interval=1.5e-4)  # not a whole number of control periods
-        print(json.dumps("ran"))
-    except Exception as exc:
-        print(json.dumps(str(exc)))
-    sys.exit(0)
 r = fmpy.simulate_fmu(path)  # no inputs connected, the default experiment
 print(json.dumps({
     "hic36": hic36(r["time"], r["head_accel"]).value, "stop": md.defaultExperiment.stopTime,
@@ -84,22 +87,21 @@ def test_the_fmu_runs_as_users_run_fmus(fmu_path, model):
     import subprocess
     import sys
 
-    def run(mode: str) -> object:
-        done = subprocess.run(
-            [sys.executable, "-c", _FMPY_AS_USERS_RUN_IT, str(fmu_path), mode], capture_output=True, text=True
-        )
-        assert done.returncode == 0, done.stderr
-        return json.loads(done.stdout.strip().splitlines()[-1])
-
-    got = run("defaults")
-    assert isinstance(got, dict)
+    done = subprocess.run([sys.executable, "-c", _FMPY_AS_USERS_RUN_IT, str(fmu_path)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    got = json.loads(done.stdout.strip().splitlines()[-1])
     from active_airbag.evaluation import summarize
 
     assert got["hic36"] == pytest.approx(summarize(model.simulate()).hic36, rel=0.01)
     assert float(got["stop"]) == pytest.approx(model.info.end_time_s) and float(got["step"]) == pytest.approx(1e-4)
     assert got["once"] is True and got["with_unit"] == 1.0 and got["described"]
     assert got["parameters"] == []  # what describes the plant is a calculated parameter: read-only
-    assert "fmi2DoStep failed" in str(run("bad-step"))
+    from active_airbag.fmi.slave import CrashModelSlave
+
+    slave = CrashModelSlave(instance_name="x", resources=str(_resources_of(fmu_path)))
+    slave.exit_initialization_mode()
+    with pytest.raises(ValueError, match=r"step size 0\.00015 s: must be a whole number of control periods"):
+        slave.do_step(0.0, 1.5e-4)  # an error the importer sees (FMPy: fmi2DoStep failed), not a silent stop
 
 
 def test_the_fmu_plant_reproduces_the_embedded_crash(plant, model):
