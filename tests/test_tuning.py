@@ -152,3 +152,22 @@ def test_one_bandwidth_convention_for_the_margins_and_the_tuner(plants):
     assert not tiny.crosses_over and tiny.bandwidth_hz == 0.0
     assert bandwidth_hz((), above_one_at_top=True) == math.inf
     assert bandwidth_hz((3.0, 40.0), above_one_at_top=False) == 40.0
+
+
+def test_a_design_that_does_not_track_is_named_when_it_runs():
+    """A vent loop that barely crosses over (the tuner's answer through a slow valve) is a warning of the run."""
+    import dataclasses
+
+    from active_airbag.controllers.design import design_inputs
+    from active_airbag.controllers.tuning import evaluate_design
+    from active_airbag.crash import CrashModel
+    from active_airbag.scenarios import DEFAULT_SCENARIO, get_scenario
+    from active_airbag.workflow import TRACKING_BANDWIDTH_HZ, _design_warnings
+
+    model = CrashModel(get_scenario(DEFAULT_SCENARIO))
+    vent = design_inputs(model, ["vent"], baseline=model.simulate())["vent"]
+    assert vent.design.mean_bandwidth_hz > TRACKING_BANDWIDTH_HZ and _design_warnings({"vent": vent}) == ()
+    slow = evaluate_design(vent.design.controller.with_gain(1.8e-4), vent.plants, vent.design.taus_s)
+    (warning,) = _design_warnings({"vent": dataclasses.replace(vent, design=slow)})
+    assert slow.mean_bandwidth_hz < TRACKING_BANDWIDTH_HZ
+    assert warning.startswith("the vent controller's loops cross over at") and "does not track" in warning

@@ -408,10 +408,33 @@ class ControlledCrash:
         The run, its summary and the loop's figures.
     figures : dict
         Its JSON figures: the single-input loop's, or the dual-input run's with its strategy, overlap and switches.
+    warnings : tuple of str
+        What the user must know of the design: a controller whose loops barely cross over
+        (:data:`TRACKING_BANDWIDTH_HZ`) does not act, whatever the strategy asks of it.
     """
 
     loop: ClosedLoopResult
     figures: dict[str, object]
+    warnings: tuple[str, ...] = ()
+
+
+TRACKING_BANDWIDTH_HZ = 10.0
+"""Below this mean loop bandwidth a controller cannot follow a reference (the thesis's has content to 30 Hz):
+such a design is named in ``ControlledCrash.warnings``."""
+
+
+def _design_warnings(designs: Mapping[str, InputDesign]) -> tuple[str, ...]:
+    """A warning for each design whose loops cross over below :data:`TRACKING_BANDWIDTH_HZ` on average."""
+    out = []
+    for name, d in designs.items():
+        bandwidth = d.design.mean_bandwidth_hz
+        if not bandwidth >= TRACKING_BANDWIDTH_HZ:
+            out.append(
+                f"the {name} controller's loops cross over at {bandwidth:.2g} Hz on average (k = "
+                f"{d.design.controller.gain:.3g}; the tuner found no faster loop that keeps the margins, see airbag "
+                f"design): it does not track the reference, and the strategy runs without it in effect"
+            )
+    return tuple(out)
 
 
 def control_crash(
@@ -477,6 +500,7 @@ def control_crash(
         )
     single_name = "inflator" if isinstance(strategy, InflatorOnly) else "vent"
     names = ["inflator", "vent"] if isinstance(strategy, DUAL_STRATEGIES) else [single_name]
+    notes: tuple[str, ...] = ()
     if controllers is None:
         source = design_plant if design_plant is not None else plant
         designs = design_inputs(
@@ -487,6 +511,7 @@ def control_crash(
             automatic_tuning=automatic_tuning,
         )
         controllers = {name: designs[name].design.controller for name in names}
+        notes = _design_warnings(designs)
     missing = [name for name in names if name not in controllers]
     if missing:
         raise ParameterError(f"controllers: no {' or '.join(missing)} controller for {type(strategy).__name__}")
@@ -495,12 +520,12 @@ def control_crash(
             plant,
             _dual_loop(plant, controllers["inflator"], controllers["vent"], profile, strategy, feedback, monitor),
         )
-        return ControlledCrash(loop=dual.loop, figures=dual.to_json())
+        return ControlledCrash(loop=dual.loop, figures=dual.to_json(), warnings=notes)
     loop = run_single_input(
         plant,
         _single_loop(plant, single_name, controllers[single_name], profile, anti_windup, feedback, monitor),
     )
-    return ControlledCrash(loop=loop, figures=loop.to_json())
+    return ControlledCrash(loop=loop, figures=loop.to_json(), warnings=notes)
 
 
 @dataclass(frozen=True, eq=False)

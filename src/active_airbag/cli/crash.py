@@ -82,11 +82,13 @@ def _closed_loop(model: Plant, args: argparse.Namespace) -> tuple[ClosedLoopResu
         design_plant=design_plant,
         controllers=saved.controllers if saved is not None else None,
     )
+    warn(run.warnings)
     figures: dict[str, object] = {
         "controller": args.controller,
         "reference": chosen,
         "design_crash": design_name,
         "design_crash_is_this_crash": same,
+        "design_warnings": list(run.warnings),
         **run.figures,
     }
     return run.loop, figures
