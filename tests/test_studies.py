@@ -465,3 +465,26 @@ def test_a_study_of_a_measured_pulse_has_no_speed_axis_and_its_page_draws(tmp_pa
     assert len(rows) == 2 and all(r["impact_speed_kmh"] is None and r["status"] == "ok" for r in rows)
     page = write_envelope_report(tmp_path / "out").read_text()
     assert page.count("<img") == 8 and "worst by HIC36" in page and "<td>-</td>" in page
+
+
+def test_a_study_asks_for_each_crashs_bound_and_gets_controlled_over_bound(tmp_path):
+    f = _study(
+        tmp_path,
+        'strategies = ["output_switching"]\nbound_evaluations = 40\n[axes]\nimpact_speed_kmh = [56]\n',
+    )
+    import dataclasses
+
+    from active_airbag.controllers import LoopShapingController
+
+    spec = load_study(f)
+    assert spec.bound_evaluations == 40
+    fixed = (
+        LoopShapingController(gain=-0.025841, integrator_hz=100.0),
+        LoopShapingController(gain=0.2, integrator_hz=100.0),
+    )
+    run_study(dataclasses.replace(spec, controllers=fixed), str(tmp_path / "out"), workers=0)
+    (row,) = read_results(tmp_path / "out").to_pylist()
+    assert row["status"] == "ok" and 0.0 < row["bound_hic36"] <= row["conventional_hic36"]
+    assert row["controlled_to_bound"] == pytest.approx(row["hic36"] / row["bound_hic36"], rel=1e-12)
+    with pytest.raises(ScenarioError, match="bound_evaluations = 5: must be 0"):
+        load_study(_study(tmp_path, "bound_evaluations = 5\n[axes]\nimpact_speed_kmh = [56]\n", name="bad.toml"))

@@ -54,13 +54,16 @@ CONTROL_TYPES = {
     "fallback": "string",
     "t_emergency_vent_ms": "float",
     "t_stop_guard_ms": "float",
+    "bound_hic36": "float",
+    "controlled_to_bound": "float",
 }
 """The figures of a controlled run's own (empty for the conventional airbag): the conventional airbag's HIC36
 on the same crash, the reference's perfect-tracking HIC36, its plateau and what limits it, the tracking; the
 scenario's fault (magnitude SI, its unit by kind, onset), what the loop fed back, its estimate's error
 against the true head acceleration, whether, when and why its monitor tripped and where it fell back, and
 when it fired the emergency vent and its stop guard first acted
-(:class:`~active_airbag.loop.single.SupervisionOutcome`)."""
+(:class:`~active_airbag.loop.single.SupervisionOutcome`); where the study asks (``bound_evaluations``), the
+crash's achievable bound and the controlled run's HIC36 over it (:mod:`active_airbag.loop.bound`)."""
 
 
 RATIOS = (
@@ -102,7 +105,16 @@ _SUFFIX_UNITS = (
 )
 """Units of the toolkit's name suffixes (SI, or the edge units a name says: ``_ms``, ``_kmh``)."""
 
-_DIMENSIONLESS = {"hic36", "hic15", "nij", "head_ais3_risk", "conventional_hic36", "reference_hic36"}
+_DIMENSIONLESS = {
+    "hic36",
+    "hic15",
+    "nij",
+    "head_ais3_risk",
+    "conventional_hic36",
+    "reference_hic36",
+    "bound_hic36",
+    "controlled_to_bound",
+}
 
 
 def column_unit(name: str) -> str | None:

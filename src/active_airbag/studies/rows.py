@@ -163,6 +163,12 @@ def _run_scenario(spec: StudySpec, point: RunPoint, scenario: Any, row: dict[str
         value = sup[f"{key}_s"]
         row[f"{key}_ms"] = None if value is None else float(value) * 1e3  # type: ignore[arg-type]
     row["monitor_reason"], row["fallback"] = sup["monitor_reason"], sup["fallback"]
+    if spec.bound_evaluations:  # the lowest HIC36 any controller could reach on this crash with its actuators
+        from ..loop.bound import BoundOptions, achievable_bound
+
+        bound = achievable_bound(model, BoundOptions(evaluations=spec.bound_evaluations)).bound_hic36
+        row["bound_hic36"] = bound
+        row["controlled_to_bound"] = run.summary.hic36 / bound
     return run.simulation
 
 

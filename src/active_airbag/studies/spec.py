@@ -9,6 +9,7 @@ A study file (TOML)::
     reference = ["causal", "oracle"]  # the controlled strategies' references (default: causal)
     dead_zone_g = 2.0                 # output switching's dead zone (default 2 g)
     control_start = "contact"         # control from head-bag contact when before 35 ms (default), or "fixed"
+    bound_evaluations = 3000          # also each crash's achievable bound (airbag bound), that many runs (optional)
     batch_size = 24                   # runs per task on the cluster (optional)
     outputs = ["hic36", "nij"]        # figure columns to keep (optional; all by default)
 
@@ -114,6 +115,7 @@ _TOP_KEYS = (
     "reference",
     "dead_zone_g",
     "control_start",
+    "bound_evaluations",
     "batch_size",
     "outputs",
     "axes",
@@ -218,6 +220,9 @@ class StudySpec:
     controllers : tuple or None
         The inflator's and the vent's loop-shaping controllers, designed on
         the base scenario before the runs (:func:`with_controllers`).
+    bound_evaluations : int
+        Crash runs of each controlled crash's achievable bound (:mod:`active_airbag.loop.bound`;
+        ``bound_hic36`` and ``controlled_to_bound`` in its rows); 0 for none.
     """
 
     name: str
@@ -236,6 +241,7 @@ class StudySpec:
     dead_zone_mps2: float = 2.0 * GRAVITY_MPS2
     controllers: tuple[Any, Any] | None = None
     start_at_contact: bool = True
+    bound_evaluations: int = 0
 
     @property
     def controlled(self) -> bool:
@@ -466,6 +472,16 @@ def _dead_zone(value: Any) -> float:
     return float(value) * GRAVITY_MPS2
 
 
+def _bound_evaluations(value: Any) -> int:
+    if value is None:
+        return 0
+    if isinstance(value, bool) or not isinstance(value, int) or not (value == 0 or 20 <= value <= 1_000_000):
+        raise ScenarioError(
+            f"study file: bound_evaluations = {value!r}: must be 0 (no bound) or an integer in [20, 1000000]"
+        )
+    return value
+
+
 def _control_start(value: Any) -> bool:
     if value is None or value == "contact":
         return True
@@ -546,6 +562,7 @@ def study_from_dict(data: dict[str, Any], *, folder: Path, default_name: str) ->
         references=_references(data.get("reference")),
         dead_zone_mps2=_dead_zone(data.get("dead_zone_g")),
         start_at_contact=_control_start(data.get("control_start")),
+        bound_evaluations=_bound_evaluations(data.get("bound_evaluations")),
     )
     if plant is not None and spec.controlled:
         raise ScenarioError(
