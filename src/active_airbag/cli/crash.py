@@ -119,10 +119,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             loop_result, extra = _closed_loop(model, args)
             result, summary = loop_result.simulation, loop_result.summary
             if args.bound:
-                from ..loop.bound import achievable_bound
+                from ..loop.bound import BoundOptions, achievable_bound
 
                 assert isinstance(model, CrashModel)
-                bound = achievable_bound(model)
+                start = loop_result.reference.control_start_s  # the bound's control starts where the loop's does
+                bound = achievable_bound(model, BoundOptions(start_s=start))
                 extra["bound_hic36"] = bound.bound_hic36
                 extra["controlled_to_bound"] = summary.hic36 / bound.bound_hic36
         else:

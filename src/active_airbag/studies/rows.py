@@ -166,7 +166,8 @@ def _run_scenario(spec: StudySpec, point: RunPoint, scenario: Any, row: dict[str
     if spec.bound_evaluations:  # the lowest HIC36 any controller could reach on this crash with its actuators
         from ..loop.bound import BoundOptions, achievable_bound
 
-        bound = achievable_bound(model, BoundOptions(evaluations=spec.bound_evaluations)).bound_hic36
+        options = BoundOptions(evaluations=spec.bound_evaluations, start_s=reference.control_start_s)  # the loop's t_c
+        bound = achievable_bound(model, options).bound_hic36
         row["bound_hic36"] = bound
         row["controlled_to_bound"] = run.summary.hic36 / bound
     return run.simulation
