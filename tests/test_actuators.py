@@ -135,17 +135,26 @@ def test_stages_are_whole_numbers_in_range():
         ActuatorParams(inflator_stages=9)
 
 
-def test_the_identification_step_is_what_the_actuator_delivers():
-    from active_airbag.crash.actuators import actuated_step
+def test_the_identification_step_is_what_the_actuators_deliver_around_the_operating_point():
+    """A step through the actuators from tau: the original inputs plus the difference the step makes to their
+    output, standing at the original inputs (the lag's closed form after the dead time; both signs alike away
+    from the stroke's ends; a negative inflator step where the original flow is zero takes no gas back)."""
+    from active_airbag.sysid import InflatorChannel, VentChannel
+    from active_airbag.sysid.experiments import _through_actuator
 
-    np.testing.assert_array_equal(actuated_step(None, 0.002, 5, DT, vent=True), 0.002)
+    t = np.arange(0, 0.02, DT)
+    phi0, vent0 = np.zeros_like(t), np.full_like(t, 1.73e-3)
     params = ActuatorParams(ideal=False, vent_bandwidth_hz=50.0, vent_rate_m2_per_s=1e3, vent_delay_s=0.0003)
-    up = actuated_step(params, 0.002, 60, DT, vent=True)
-    down = actuated_step(params, -0.002, 60, DT, vent=True)
+    _, up = _through_actuator(params, VentChannel(), phi0, vent0, t, 0.005, 2e-4)
+    _, down = _through_actuator(params, VentChannel(), phi0, vent0, t, 0.005, -2e-4)
+    k0 = round(0.005 / DT)
     alpha = 1.0 - math.exp(-2 * math.pi * 50.0 * DT)
-    n = np.arange(1, 58)
-    np.testing.assert_array_equal(up[:3], 0.0)  # three periods of dead time
-    np.testing.assert_allclose(up[3:], 0.002 * (1.0 - (1.0 - alpha) ** n), rtol=1e-12)
-    np.testing.assert_array_equal(down, -up)  # both signs alike (the small-signal actuator)
-    flow = actuated_step(ActuatorParams(ideal=False, inflator_lag_s=0.001), 0.2, 30, DT, vent=False)
-    np.testing.assert_allclose(flow, 0.2 * (1.0 - math.exp(-DT / 0.001) ** np.arange(1, 31)), rtol=1e-12)
+    n = np.arange(1, t.size - k0 - 2)
+    np.testing.assert_array_equal(up[: k0 + 3], 1.73e-3)  # before the step and three periods of dead time
+    np.testing.assert_allclose(up[k0 + 3 :] - 1.73e-3, 2e-4 * (1.0 - (1.0 - alpha) ** n), rtol=1e-9)
+    np.testing.assert_allclose(down - 1.73e-3, -(up - 1.73e-3), atol=1e-15)
+    lag = ActuatorParams(ideal=False, inflator_lag_s=0.001)
+    flow, _ = _through_actuator(lag, InflatorChannel(), phi0, vent0, t, 0.005, 0.2)
+    np.testing.assert_allclose(flow[k0:], 0.2 * (1.0 - math.exp(-DT / 0.001) ** np.arange(1, t.size - k0 + 1)))
+    none, _ = _through_actuator(lag, InflatorChannel(), phi0, vent0, t, 0.005, -0.2)
+    np.testing.assert_array_equal(none, 0.0)

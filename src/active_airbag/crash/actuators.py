@@ -69,7 +69,6 @@ from .._validation import bounded, validate
 __all__ = [
     "ActuatorParams",
     "actuate",
-    "actuated_step",
     "actuator_state",
     "actuator_step",
     "emergency_vent_area",
@@ -291,41 +290,3 @@ def plant_actuators(plant: object) -> ActuatorParams | None:
     """The actuators of an embedded model's scenario (``[actuators]``); None (ideal) for other plants."""
     actuators = getattr(getattr(plant, "scenario", None), "actuators", None)
     return actuators if isinstance(actuators, ActuatorParams) else None
-
-
-def actuated_step(params: ActuatorParams | None, delta: float, n: int, dt_s: float, *, vent: bool) -> np.ndarray:
-    """What reaches the bag over ``n`` periods when a step of ``delta`` is commanded on one input [kg/s or m^2].
-
-    The small-signal response of the actuator to the step alone, from rest:
-    the identification experiments add it to the original input, so the
-    identified models hold the actuator's lag, delay and rate limit (the
-    step's own size). Both signs respond alike; ideal actuators pass the
-    step unchanged.
-
-    Parameters
-    ----------
-    params : ActuatorParams or None
-        The actuators; None or ideal ones pass the step.
-    delta : float
-        The commanded step [kg/s for the inflator, m^2 for the vent].
-    n : int
-        Periods.
-    dt_s : float
-        Control period [s].
-    vent : bool
-        The step is on the vent (else on the inflator).
-
-    Returns
-    -------
-    ndarray, shape (n,)
-        What reaches the bag of the step in each period [kg/s or m^2].
-    """
-    out = np.full(n, delta)
-    if params is None or params.ideal:
-        return out
-    p, s = params.vector(dt_s), actuator_state()
-    size = abs(delta)
-    for k in range(n):
-        phi, area = actuator_step(p, s, 0.0 if vent else size, size if vent else 0.0, 0.0, 0.0, dt_s)
-        out[k] = math.copysign(area if vent else phi, delta)
-    return out

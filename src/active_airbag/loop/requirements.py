@@ -15,7 +15,7 @@ that keeps at least half of it.
 The study's controllers are designed as the thesis does, on models identified
 with ideal actuators. :func:`actuator_aware_hic36` designs them instead on the
 models identified through the finite actuators (what the controller really
-drives, :func:`~active_airbag.crash.actuators.actuated_step`): the tuner must
+drives: each step through the actuators around the operating point): the tuner must
 then give up bandwidth for stability, and the loop loses part of its benefit.
 """
 

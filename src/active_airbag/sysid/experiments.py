@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.signal import butter, sosfiltfilt
 
-from ..crash.actuators import ActuatorParams, actuated_step, plant_actuators
+from ..crash.actuators import ActuatorParams, actuate, plant_actuators
 from ..errors import ParameterError, Problem, raise_problems
 from ..parallel import thread_map
 from ..plant import Plant, SimulationResult
@@ -366,15 +366,33 @@ def _through_actuator(
     tau: float,
     delta: float,
 ) -> tuple[FloatArray, FloatArray]:
-    """The original inputs plus the step as ``actuators`` deliver it from ``tau`` (``delta`` in kg/s or m^2)."""
+    """The original inputs plus the step as ``actuators`` deliver it around the operating point from ``tau``.
+
+    The actuators stand at the original inputs at ``tau`` and carry them; the
+    step (``delta`` in kg/s or m^2) is added to their command. What reaches
+    the bag is the original input plus the difference the step makes to the
+    actuators' output (:func:`~active_airbag.crash.actuators.actuate`, with
+    and without it): the actuators' small-signal response there, with their
+    lag, delay, rate limit and stroke, and their clipping at zero around the
+    operating point (a negative inflator step from a flow near zero cannot
+    take gas back).
+    """
     on = t >= tau - 1e-12
     k0 = int(np.argmax(on))
     dt = float(t[1] - t[0])
-    step = np.zeros_like(t)
-    step[k0:] = actuated_step(actuators, delta, t.size - k0, dt, vent=isinstance(channel, VentChannel))
-    if isinstance(channel, InflatorChannel):
-        return np.maximum(phi0 + step, 0.0), vent0
-    return phi0, np.maximum(vent0 + step, 0.0)
+    p = actuators.vector(dt)
+    phi0, vent0 = np.ascontiguousarray(phi0, dtype=float), np.ascontiguousarray(vent0, dtype=float)
+    step = np.where(on, delta, 0.0)
+    inflator = isinstance(channel, InflatorChannel)
+    outputs = []
+    for phi_cmd, vent_cmd in ((phi0, vent0), (phi0 + step, vent0) if inflator else (phi0, vent0 + step)):
+        phi, vent = np.empty_like(phi0), np.empty_like(vent0)
+        actuate(p, phi_cmd, vent_cmd, phi0, vent0, k0, dt, phi, vent)
+        outputs.append((phi, vent))
+    (base_phi, base_vent), (phi, vent) = outputs
+    if inflator:
+        return np.maximum(phi0 + (phi - base_phi), 0.0), vent0
+    return phi0, np.maximum(vent0 + (vent - base_vent), 0.0)
 
 
 def _point_response(
@@ -428,9 +446,10 @@ def run_step_experiments(
 
     With finite actuators in the plant's scenario (``[actuators]``,
     :mod:`active_airbag.crash.actuators`) each step reaches the bag as the
-    actuator delivers it (:func:`~active_airbag.crash.actuators.actuated_step`),
-    so that the identified models, and the margins designed on them, hold
-    the actuator's dynamics. Runs are independent and go to a thread pool
+    actuators deliver it around the operating point (they stand at the
+    original inputs and the step is added to their command), so that the
+    identified models, and the margins designed on them, hold the
+    actuator's dynamics. Runs are independent and go to a thread pool
     (:mod:`active_airbag.parallel`; the compiled model releases the GIL);
     each gets its own noise seed (scenario seed + run number + 1).
 
