@@ -138,6 +138,8 @@ class BoundProblem:
         The crash, with its scenario's actuators.
     options : BoundOptions
         The schedule's knots and the strike constraint.
+    progress : callable(done, total), optional
+        Told every 50 runs of :meth:`cost`.
     """
 
     def __init__(self, model: CrashModel, options: BoundOptions, progress: Progress | None = None) -> None:
