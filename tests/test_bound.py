@@ -65,7 +65,7 @@ def test_two_independent_optimisers_find_the_same_bound_far_below_the_convention
     for b in (cma_bound, de_bound):
         assert b.ratio < 0.6
         assert b.strikes == {"head": None, "chest": None}
-        assert b.gas_used_kg <= 0.03 + 1e-12
+        assert b.controlled_gas_kg <= 0.03 + 1e-12
     assert de_bound.evaluations == 600  # the runs allowed, never more
     assert cma_bound.bound_hic36 == pytest.approx(de_bound.bound_hic36, rel=0.1)
     short = [achievable_bound(finite_model, BoundOptions(**small, evaluations=40)) for _ in range(2)]

@@ -243,7 +243,7 @@ def test_progress_on_a_log_is_one_line_at_a_time_and_quiet_is_silent(capsys, mon
     monkeypatch.setattr(_common, "LOG_INTERVAL_S", 0.0)
     bar = _common.StudyProgress(enabled=True, label="sweep")
     for done in range(1, 5):
-        bar(done, 1, 4, 0.0)
+        bar.runs(done, 1, 4, 0.0)
         time.sleep(0.01)
     lines = capsys.readouterr().err.splitlines()
     assert lines and all(line.startswith("sweep:") and "\r" not in line for line in lines)

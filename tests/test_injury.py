@@ -205,7 +205,7 @@ def test_importing_the_injury_criteria_loads_neither_the_crash_model_nor_numba_n
 def test_us_ncap_risks_follow_their_curves_and_the_stars_their_bounds():
     import math
 
-    from active_airbag.injury.ratings import NCAP_STAR_BOUNDS, fmvss208_verdict, us_ncap_rating
+    from active_airbag.injury.ratings import fmvss208_verdict, ncap_stars, us_ncap_rating
 
     zero = {"hic15": 0.0, "nij": 0.0, "neck_tension_n": 0.0, "neck_compression_n": 0.0, "femur_n": 0.0}
     half_chest = (10.5456 / 1.568) ** (1 / 0.4612) * 1e-3  # where the chest curve crosses 50 %
@@ -219,13 +219,8 @@ def test_us_ncap_risks_follow_their_curves_and_the_stars_their_bounds():
     assert femur.femur == pytest.approx(0.5)
     neck = us_ncap_rating(**{**zero, "nij": 3.2269 / 1.9688, "neck_tension_n": 1000.0}, chest_deflection_m=0.0)
     assert neck.neck == pytest.approx(0.5)  # the largest of the three neck curves
-    for p_joint in (0.99 * 0.67 * 0.15, 0.67 * 0.15, 1.2 * 0.15, 2.0 * 0.15, 0.5):
-        chest_only = math.log(1 / p_joint - 1)  # 1 / (1 + exp(10.5456 - 1.568 d^0.4612)) = p_joint
-        d = ((10.5456 - chest_only) / 1.568) ** (1 / 0.4612) * 1e-3
-        no_neck = us_ncap_rating(**zero, chest_deflection_m=d)
-        others = 1 - (1 - no_neck.neck) * (1 - no_neck.femur)
-        expect = 5 - sum((1 - (1 - p_joint) * (1 - others)) / 0.15 >= b for b in NCAP_STAR_BOUNDS)
-        assert no_neck.stars == expect
+    for rrs, stars in ((0.0, 5), (0.669, 5), (0.67, 4), (0.999, 4), (1.0, 3), (1.33, 2), (2.669, 2), (2.67, 1)):
+        assert ncap_stars(rrs) == stars
     verdict = fmvss208_verdict({"hic15": 0.5, "nij": 1.2, "femur_n": 1.0})
     assert not verdict.passes and verdict.exceeded == {"nij": 1.2}
     assert fmvss208_verdict({"hic15": 1.0}).passes  # at the limit passes

@@ -49,7 +49,7 @@ from .constants import GRAVITY_MPS2
 from .injury import clip_3ms, head_ais3_risk, hic15, hic36
 from .injury.limits import InjuryLimits, limit_ratios, limits_for
 from .injury.nij import nij
-from .injury.ratings import NCAP_DUMMIES, UsNcapRating, fmvss208_verdict, us_ncap_rating
+from .injury.ratings import NCAP_DUMMIES, Fmvss208Verdict, UsNcapRating, fmvss208_verdict, us_ncap_rating
 from .plant import SimulationResult
 from .signals import Output
 
@@ -198,13 +198,21 @@ class CrashSummary:
             else:
                 out[key] = value
         out.update(self.injury.to_json())
-        head = {"hic15": self.hic15, "chest_3ms_clip_mps2": self.chest_3ms_clip_mps2}
-        ratios = self.injury.ratios(head)
-        out["limits"] = {**self.injury.limits.to_json(), "ratios": ratios}
-        out["fmvss208"] = fmvss208_verdict(ratios).to_json()
+        out["limits"] = {**self.injury.limits.to_json(), "ratios": self.ratios}
+        out["fmvss208"] = self.fmvss208.to_json()
         rating = self.us_ncap
         out["us_ncap"] = rating.to_json() if rating is not None else None
         return out
+
+    @property
+    def ratios(self) -> dict[str, float]:
+        """Each injury criterion over the dummy's limit, the head's (HIC15, the chest's 3 ms clip) included."""
+        return self.injury.ratios({"hic15": self.hic15, "chest_3ms_clip_mps2": self.chest_3ms_clip_mps2})
+
+    @property
+    def fmvss208(self) -> Fmvss208Verdict:
+        """The FMVSS 208 verdict on :attr:`ratios` (:mod:`~.injury.ratings`)."""
+        return fmvss208_verdict(self.ratios)
 
     @property
     def us_ncap(self) -> UsNcapRating | None:

@@ -68,10 +68,9 @@ def crash_table(summary: CrashSummary) -> str:
         ("peak lap belt force", "-" if inj.lap_belt_n is None else f"{inj.lap_belt_n / 1e3:.2f} kN"),
         ("limits", f"{lim.dummy}: {lim.source}"),
     ]
-    verdict = summary.to_json()["fmvss208"]
-    assert isinstance(verdict, dict)
-    over = ", ".join(f"{k} {v * 100:.0f} %" for k, v in verdict["exceeded"].items())
-    rows.append(("FMVSS 208", "pass" if verdict["pass"] else f"fail ({over} of the limit)"))
+    verdict = summary.fmvss208
+    over = ", ".join(f"{k} {v * 100:.0f} %" for k, v in verdict.exceeded.items())
+    rows.append(("FMVSS 208", "pass" if verdict.passes else f"fail ({over} of the limit)"))
     ncap = summary.us_ncap
     rows.append(
         (
@@ -175,41 +174,42 @@ class ProgressBar:
         self.label, self.enabled, self.unit = label, enabled, unit
         self._bar: Any = None
 
-    def __call__(self, done: int, total: int) -> None:
+    def __call__(self, done: int, total: int, note: str | None = None) -> None:
+        """Show ``done`` of ``total``, with ``note`` beside the bar; the bar closes when ``done`` reaches ``total``."""
         if not self.enabled:
             return
         if self._bar is None:
             self._bar = _tqdm(self.label, total, self.unit)
         self._bar.total = total
+        if note is not None:
+            self._bar.set_postfix_str(note, refresh=False)
         self._bar.update(done - self._bar.n)
         if done >= total:
             self._bar.close()
             self._bar = None
 
 
-class StageBar:
-    """Progress of the stages of ``airbag reproduce`` (tqdm on stderr), the stage's name beside it."""
+class StageBar(ProgressBar):
+    """Progress of the stages of ``airbag reproduce``, the stage's name beside the bar."""
 
     def __init__(self, *, enabled: bool) -> None:
-        self._bar = ProgressBar("reproduce", enabled=enabled, unit="stage")
+        super().__init__("reproduce", enabled=enabled, unit="stage")
 
-    def __call__(self, label: str, done: int, total: int) -> None:
-        if self._bar._bar is not None:
-            self._bar._bar.set_postfix_str(label, refresh=False)
-        self._bar(done, total)
+    def stage(self, label: str, done: int, total: int) -> None:
+        """The reproduce pipeline's progress callback: (stage, done, total)."""
+        self(done, total, label)
 
 
-class StudyProgress:
-    """A study's runs done of all, with the failed ones and the rate (tqdm on stderr)."""
+class StudyProgress(ProgressBar):
+    """A study's runs done of all, with the failed ones beside the bar."""
 
     def __init__(self, *, enabled: bool, label: str = "sweep") -> None:
-        self._bar = ProgressBar(label, enabled=enabled)
+        super().__init__(label, enabled=enabled)
 
-    def __call__(self, done: int, failed: int, total: int, elapsed: float) -> None:
-        del elapsed  # tqdm keeps its own clock
-        if self._bar._bar is not None:
-            self._bar._bar.set_postfix_str(f"{failed} failed", refresh=False)
-        self._bar(done, total)
+    def runs(self, done: int, failed: int, total: int, elapsed: float) -> None:
+        """A study's progress callback: (done, failed, total, elapsed [s]; tqdm keeps its own clock)."""
+        del elapsed
+        self(done, total, f"{failed} failed")
 
 
 def number(

@@ -292,7 +292,7 @@ def _cmd_bound(args: argparse.Namespace) -> int:
         f"airbag's {bound.conventional_hic36:.1f} ({bound.ratio:.2f}x); "
         + (", ".join(verdict) if verdict else "no strike")
     )
-    print(f"gas in the controlled phase (from {options.start_s * 1e3:g} ms): {bound.gas_used_kg * 1e3:.1f} g")
+    print(f"gas in the controlled phase (from {options.start_s * 1e3:g} ms): {bound.controlled_gas_kg * 1e3:.1f} g")
     if out is not None:
         print(f"wrote bound.csv and bound.png into {out.path}")
         on = f" --scenario {args.scenario}" if args.scenario else ""
@@ -315,7 +315,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         force=args.force,
         replace_foreign=args.replace_foreign,
         figures=not args.no_figures,
-        progress=bar,
+        progress=bar.stage,
     )
     warn(result.warnings)
     print(f"report written to {Path(args.out) / 'report.html'}")

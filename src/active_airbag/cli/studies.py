@@ -7,6 +7,7 @@ import contextlib
 import json
 import sys
 import tempfile
+from collections.abc import Callable
 
 from ._common import StudyProgress, onset_ms, quiet_option
 
@@ -17,7 +18,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     spec = load_study(args.study)
     bar = StudyProgress(enabled=not args.quiet)
     outcome = run_study(
-        spec, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume, progress=bar
+        spec, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume, progress=bar.runs
     )
     from ..studies.execute import study_json
 
@@ -51,8 +52,8 @@ def _cmd_faults(args: argparse.Namespace) -> int:
 
     onsets = tuple(t / 1e3 for t in args.onset_ms) if args.onset_ms else ONSETS_S
 
-    def progress(name: str) -> StudyProgress:
-        return StudyProgress(enabled=not args.quiet, label=f"faults, {name}")
+    def progress(name: str) -> Callable[[int, int, int, float], None]:
+        return StudyProgress(enabled=not args.quiet, label=f"faults, {name}").runs
 
     with contextlib.ExitStack() as stack:
         folder = args.out or stack.enter_context(tempfile.TemporaryDirectory(prefix="airbag-faults-"))

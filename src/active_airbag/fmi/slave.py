@@ -74,13 +74,20 @@ PARAMETERS = (
 )
 
 
-_UNITS = {"mps2": "m/s2", "mps": "m/s", "m": "m", "pa": "Pa", "m3": "m3", "kg": "kg", "k": "K", "n": "N"}
-"""FMI unit names of the toolkit's unit suffixes (:data:`~active_airbag.signals.OUTPUT_UNITS`)."""
-
-
-def _fmi_unit(suffix: str) -> str:
-    known = {"kg_per_s": "kg/s", "nm": "N.m", "w": "W", "m2": "m2", "s": "s", "1": "1"}
-    return _UNITS.get(suffix, known.get(suffix, suffix))
+_FMI_UNITS = {
+    "k": "K",
+    "kg": "kg",
+    "kg_per_s": "kg/s",
+    "m": "m",
+    "m3": "m3",
+    "mps": "m/s",
+    "mps2": "m/s2",
+    "n": "N",
+    "nm": "N.m",
+    "pa": "Pa",
+    "w": "W",
+}
+"""FMI unit names of the toolkit's output unit suffixes (:data:`~active_airbag.signals.OUTPUT_UNITS`)."""
 
 
 def _output_description(output: Output) -> str:
@@ -184,7 +191,7 @@ class CrashModelSlave(Fmi2Slave):
             self.register_variable(
                 _Real(
                     name,
-                    unit=_fmi_unit(OUTPUT_UNITS[output]),
+                    unit=_FMI_UNITS[OUTPUT_UNITS[output]],
                     description=_output_description(output),
                     getter=lambda k=k: float(self.outputs[k]),
                     **exact,
@@ -251,10 +258,10 @@ class CrashModelSlave(Fmi2Slave):
             raise ValueError(message)  # an error (fmi2Error), not a discarded step the importer may pass over
         for _ in range(periods):
             phi, vent = float(self.inflator_kg_per_s), float(self.vent_area_m2)
-            if math.isnan(phi) or math.isnan(vent):  # an input left unset: the conventional airbag's schedule
-                original = self.model.original_inputs().sample(np.array([self.run.measurement().time_s]))
-                phi = float(original[0][0]) if math.isnan(phi) else phi
-                vent = float(original[1][0]) if math.isnan(vent) else vent
+            if math.isnan(phi):  # an input left unset: the conventional airbag's schedule now (set by _show)
+                phi = self.original_inflator_kg_per_s
+            if math.isnan(vent):
+                vent = self.original_vent_area_m2
             measurement = self.run.step(phi, vent)
             if measurement is None:
                 return False

@@ -45,6 +45,7 @@ __all__ = [
     "Fmvss208Verdict",
     "UsNcapRating",
     "fmvss208_verdict",
+    "ncap_stars",
     "us_ncap_rating",
 ]
 
@@ -137,8 +138,12 @@ def us_ncap_rating(
     femur = _logistic(5.7949, 0.5196, femur_n / 1e3)
     joint = 1.0 - (1.0 - head) * (1.0 - neck) * (1.0 - chest) * (1.0 - femur)
     rrs = joint / NCAP_BASELINE_RISK
-    stars = 5 - sum(rrs >= bound for bound in NCAP_STAR_BOUNDS)
-    return UsNcapRating(head, neck, chest, femur, joint, rrs, stars)
+    return UsNcapRating(head, neck, chest, femur, joint, rrs, ncap_stars(rrs))
+
+
+def ncap_stars(relative_risk: float) -> int:
+    """The stars of a relative risk score: 5 below 0.67, 4 below 1.0, 3 below 1.33, 2 below 2.67, else 1."""
+    return 5 - sum(relative_risk >= bound for bound in NCAP_STAR_BOUNDS)
 
 
 @dataclass(frozen=True)

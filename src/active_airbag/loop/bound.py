@@ -307,7 +307,7 @@ class AchievableBound:
         return self.bound_hic36 / self.conventional_hic36
 
     @property
-    def gas_used_kg(self) -> float:
+    def controlled_gas_kg(self) -> float:
         """Gas the inflator gave from t_c to the end of the run (the controlled phase) [kg]."""
         t, phi = self.result.time_s, self.result.inflator_kg_per_s
         start = int(np.searchsorted(t, self.options.start_s - 1e-12))
@@ -327,7 +327,7 @@ class AchievableBound:
             "seed": self.options.seed,
             "actuators": "ideal" if self.ideal_actuators else "finite",
             "control_start_s": self.options.start_s,
-            "controlled_gas_kg": self.gas_used_kg,
+            "controlled_gas_kg": self.controlled_gas_kg,
             "wheel_contact": s.get("head") is not None,
             "chest_strike": s.get("chest") is not None,
             "bottoming_out": any(v is not None and v.through_bag for v in s.values()),

@@ -21,5 +21,5 @@ def _load_the_crash_kernels() -> None:
 
 try:
     _load_the_crash_kernels()
-except Exception:  # a head start only: a worker that lacks it loads the kernels itself)
+except Exception:  # a head start only: a worker that lacks it loads the kernels itself
     pass

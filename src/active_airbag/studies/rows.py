@@ -55,6 +55,8 @@ def run_key(spec: StudySpec, point: RunPoint, text: str | None) -> str:
             f"\nreference={point.reference}\ndead_zone={spec.dead_zone_mps2!r}\ncontrollers={spec.controllers!r}"
             f"\nstart_at_contact={spec.start_at_contact}"
         )
+        if spec.bound_evaluations:  # the row then carries the crash's bound too
+            basis += f"\nbound_evaluations={spec.bound_evaluations}"
     return hashlib.sha256(f"{basis}\nstrategy={point.strategy}".encode()).hexdigest()[:20]
 
 
