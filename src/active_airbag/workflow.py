@@ -38,6 +38,7 @@ from .controllers.strategies import (
     InflatorOnly,
     OutputSwitching,
     Parallel,
+    Planned,
     Strategy,
 )
 from .crash.actuators import plant_actuators
@@ -47,7 +48,8 @@ from .evaluation import CrashSummary, summarize
 from .loop.dual import DeadZoneSweep, DualInputLoop, DualInputResult, run_dual_input, sweep_dead_zone
 from .loop.single import ClosedLoopResult, LtiLoopResult, SingleInputLoop, run_single_input, simulate_lti
 from .plant import Plant, SimulationResult
-from .reference import ReferenceDesign, ReferenceProfile, ReferenceSource, design_reference
+from .loop.plan import PlannedReference
+from .reference import OracleReference, ReferenceDesign, ReferenceProfile, ReferenceSource, design_reference
 from .sysid import Identification, identify, superposition_check
 from .sysid.experiments import Superposition
 from .sysid.realization import Method
@@ -441,7 +443,7 @@ def control_crash(
     plant: Plant,
     strategy: Strategy,
     *,
-    reference: ReferenceSource | None = None,
+    reference: ReferenceSource | PlannedReference | None = None,
     reference_design: ReferenceDesign | None = None,
     anti_windup: AntiWindup | None = None,
     feedback: str = "head",
@@ -467,9 +469,11 @@ def control_crash(
     strategy : Strategy
         One input (:class:`~.controllers.strategies.InflatorOnly`, :class:`~.controllers.strategies.VentOnly`)
         or both under a dual strategy.
-    reference : ReferenceSource, optional
+    reference : ReferenceSource or PlannedReference, optional
         Where the reference comes from, with its own design (:class:`~.reference.CausalReference`
         needs the embedded model); by default :func:`~.reference.design_reference` on the whole crash.
+        :class:`~.controllers.strategies.Planned` control plans on what it knows
+        (:class:`~.loop.plan.PlannedReference` of this source, by default of the whole crash).
     reference_design : ReferenceDesign, optional
         The default reference's design (its scale); the thesis's by default.
     anti_windup : AntiWindup, optional
@@ -489,6 +493,8 @@ def control_crash(
         The run and its JSON figures.
     """
     baseline = plant.simulate()
+    if isinstance(strategy, Planned) and not isinstance(reference, PlannedReference):
+        reference = PlannedReference(source=reference or OracleReference(design=reference_design or ReferenceDesign()))
     if reference is None:
         profile = design_reference(baseline, reference_design or ReferenceDesign())
     elif isinstance(plant, CrashModel):

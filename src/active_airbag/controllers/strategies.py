@@ -12,7 +12,10 @@ controller sees the error and whose output reaches its actuator:
   t_c; the first output to turn positive is passed on and the other input
   holds its original schedule (its controller reset) until the active output
   returns to zero; the inflator may only become active while e < -d (thesis
-  section 4.3).
+  section 4.3);
+* :class:`Planned`: a plan's commands (:mod:`active_airbag.loop.plan`) sent
+  ahead on both inputs, each corrected by its controller on e, the error to
+  the plan's own head deceleration (a two-degree-of-freedom loop).
 
 The thesis holds output switching's inactive input at zero. Here it holds
 the conventional airbag's input instead, as the single-input loops hold
@@ -37,7 +40,7 @@ import numpy as np
 from .._compile import compiled
 from .._validation import bounded, validate
 from ..constants import GRAVITY_MPS2
-from .discrete import controller_reset, controller_step
+from .discrete import U_MAX_SLOT, controller_reset, controller_step
 
 __all__ = [
     "DUAL_STRATEGIES",
@@ -49,6 +52,7 @@ __all__ = [
     "InflatorOnly",
     "OutputSwitching",
     "Parallel",
+    "Planned",
     "Strategy",
     "VentOnly",
     "strategy_step",
@@ -57,7 +61,7 @@ __all__ = [
 NONE, INFLATOR, VENT = 0, 1, 2
 """Active-input flags of a period: none, the inflator, the vent (both: INFLATOR | VENT)."""
 
-MODE_INFLATOR, MODE_VENT, MODE_PARALLEL, MODE_ERROR_SWITCHING, MODE_OUTPUT_SWITCHING = range(5)
+MODE_INFLATOR, MODE_VENT, MODE_PARALLEL, MODE_ERROR_SWITCHING, MODE_OUTPUT_SWITCHING, MODE_PLANNED = range(6)
 """The strategies' codes in the loop's numbers."""
 
 
@@ -107,10 +111,24 @@ class OutputSwitching(_DeadZone):
     mode: ClassVar[int] = MODE_OUTPUT_SWITCHING
 
 
-Strategy = InflatorOnly | VentOnly | Parallel | ErrorSwitching | OutputSwitching
-DualStrategy = Parallel | ErrorSwitching | OutputSwitching
-DUAL_STRATEGIES = (Parallel, ErrorSwitching, OutputSwitching)
-"""The strategies over both inputs (thesis chapter 4)."""
+@dataclass(frozen=True)
+class Planned:
+    """The plan's commands on both inputs, each plus its controller's correction on e (the plan's error).
+
+    The loop's reference must carry a plan (:class:`~active_airbag.reference.CommandPlan`,
+    made by :class:`~active_airbag.loop.plan.PlannedReference`); the controllers'
+    outputs are corrections, limited to either sign of their input's range,
+    and the sums are clipped to [0, the input's limit].
+    """
+
+    mode: ClassVar[int] = MODE_PLANNED
+    dead_zone_mps2: ClassVar[float] = 0.0
+
+
+Strategy = InflatorOnly | VentOnly | Parallel | ErrorSwitching | OutputSwitching | Planned
+DualStrategy = Parallel | ErrorSwitching | OutputSwitching | Planned
+DUAL_STRATEGIES = (Parallel, ErrorSwitching, OutputSwitching, Planned)
+"""The strategies over both inputs (thesis chapter 4, and planned control)."""
 
 
 @compiled()
@@ -150,8 +168,8 @@ def strategy_step(
     active : int
         Which input output switching passed on last period (``NONE``, ``INFLATOR``, ``VENT``).
     phi0, vent0 : float
-        The original inputs now [kg/s, m^2], for the input a single-input loop leaves alone and output
-        switching's inactive input.
+        The inputs' schedules now [kg/s, m^2]: the original inputs, for the input a single-input loop
+        leaves alone and output switching's inactive input; for :class:`Planned` the plan's commands.
 
     Returns
     -------
@@ -175,6 +193,12 @@ def strategy_step(
         u1 = controller_step(c1, s1, e if e <= -dead_zone else 0.0, e)
         u2 = controller_step(c2, s2, e if e > 0.0 else 0.0, e)
         return u1, u2 * vent_ref, u_out, _both(u1, u2), active
+    if mode == MODE_PLANNED:
+        u1 = controller_step(c1, s1, e, e)
+        u2 = controller_step(c2, s2, e, e)
+        phi = min(max(phi0 + u1, 0.0), c1[U_MAX_SLOT])
+        vent = min(max(vent0 + u2 * vent_ref, 0.0), c2[U_MAX_SLOT] * vent_ref)
+        return phi, vent, u_out, (INFLATOR if u1 != 0.0 else 0) | (VENT if u2 != 0.0 else 0), active
     u1 = controller_step(c1, s1, e, e)  # output switching
     u2 = controller_step(c2, s2, e, e)
     if active == INFLATOR and u1 <= 0.0:

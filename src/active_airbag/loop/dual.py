@@ -8,7 +8,8 @@ every control period, which controller sees the error and whose output
 reaches its actuator.
 
 Outputs are absolute inputs (kg/s and fractions of the original vent area),
-clipped at zero and at their limits. The loop logs which actuator was active
+clipped at zero and at their limits; under planned control they are
+corrections of the plan's commands, of either sign. The loop logs which actuator was active
 at every period. :func:`sweep_dead_zone` runs a switching strategy over a
 set of dead zones and chooses one by a stated rule.
 """
@@ -35,6 +36,7 @@ from ..controllers.strategies import (
     DualStrategy,
     ErrorSwitching,
     OutputSwitching,
+    Planned,
 )
 from ..crash.actuators import ActuatorParams
 from ..crash.scenario import Scenario
@@ -72,8 +74,9 @@ class DualInputLoop(Supervision):
     ----------
     inflator, vent : LoopShapingController
         The two designs (inflator gain negative, vent gain positive).
-    strategy : Parallel, ErrorSwitching or OutputSwitching
+    strategy : Parallel, ErrorSwitching, OutputSwitching or Planned
     reference : ReferenceProfile
+        What the loop follows; for :class:`~active_airbag.controllers.strategies.Planned` one with a plan.
     vent_reference_m2 : float
         The original vent area, the vent controller's unit [m^2].
     inflator_max_kg_per_s, vent_max_fraction : float
@@ -105,11 +108,20 @@ class DualInputLoop(Supervision):
     def reset(self, *, dt_s: float, original: InputSchedule) -> None:
         """Fresh controllers and logs for a new run."""
         self.original = original
+        corrects = isinstance(self.strategy, Planned)  # corrections of a plan: either sign
         self.c_infl = DiscreteController(
-            self.inflator, dt_s, u_min=0.0, u_max=self.inflator_max_kg_per_s, anti_windup=self.anti_windup
+            self.inflator,
+            dt_s,
+            u_min=-self.inflator_max_kg_per_s if corrects else 0.0,
+            u_max=self.inflator_max_kg_per_s,
+            anti_windup=self.anti_windup,
         )
         self.c_vent = DiscreteController(
-            self.vent, dt_s, u_min=0.0, u_max=self.vent_max_fraction, anti_windup=self.anti_windup
+            self.vent,
+            dt_s,
+            u_min=-self.vent_max_fraction if corrects else 0.0,
+            u_max=self.vent_max_fraction,
+            anti_windup=self.anti_windup,
         )
         self.active = NONE
         self.log_time, self.log_error, self.log_active = [], [], []

@@ -35,7 +35,7 @@ follows, with the inputs it expects.
 
 The numbers a period reads and writes are grouped (numba passes tuples of
 arrays as they are): ``drive`` (per instant: the original inputs, the
-reference, the fault's noise, the car's signal noise), ``config`` (the
+reference, the fault's noise, the strategy's schedules), ``config`` (the
 loop's scalars, :data:`CONFIG_SLOTS`), ``blocks`` (each block's parameter
 vector, :data:`BLOCK_SLOTS`), ``states`` (each block's state, :data:`STATE_SLOTS`),
 ``ints`` (the loop's integer state, :data:`INT_SLOTS`) and ``logs``.
@@ -62,7 +62,7 @@ from ..controllers.monitor import (
     guarded_reference,
     monitor_step,
 )
-from ..controllers.strategies import MODE_INFLATOR, MODE_VENT, NONE, strategy_step
+from ..controllers.strategies import MODE_INFLATOR, MODE_PLANNED, MODE_VENT, NONE, strategy_step
 from ..crash.actuators import actuator_step, emergency_vent_area
 from ..crash.sensors import actuator_fault, sensor_fault
 from ..estimation.ekf import ekf_predict, ekf_update
@@ -195,7 +195,9 @@ def _command(
     mode = int(config[_MODE])
     now_mode = mode
     ca, sa, cb, sb = c1, states[_S1], c2, states[_S2]
-    if level == FALLBACK_VENT_ONLY:  # the inflator failed: the vent's controller alone, no more gas
+    if mode == MODE_PLANNED:  # the plan stays; the fallbacks below stop gas or open the failed vent
+        pass
+    elif level == FALLBACK_VENT_ONLY:  # the inflator failed: the vent's controller alone, no more gas
         now_mode = MODE_VENT if mode != MODE_INFLATOR else -1
         if mode != MODE_VENT:
             ca, sa = c2, states[_S2]
@@ -205,7 +207,7 @@ def _command(
         u_phi, u_vent, u_out, now = orig_phi[k], orig_vent[k], 0.0, NONE
     else:
         u_phi, u_vent, u_out, now, active = strategy_step(
-            now_mode, e, config[_DEAD], config[_VREF], ca, sa, cb, sb, ints[_ACTIVE], orig_phi[k], orig_vent[k]
+            now_mode, e, config[_DEAD], config[_VREF], ca, sa, cb, sb, ints[_ACTIVE], drive[4][k], drive[5][k]
         )
         ints[_ACTIVE] = active
         if level == FALLBACK_VENT_ONLY:
@@ -291,8 +293,9 @@ def loop_period(
     head_sensor : float
         The head accelerometer at t_k, with its noise, before any sensor fault [m/s^2].
     drive : tuple of ndarray
-        Per instant: the original inflator flow [kg/s] and vent area [m^2], the reference [m/s^2] and the
-        head sensor fault's noise.
+        Per instant: the original inflator flow [kg/s] and vent area [m^2], the reference [m/s^2], the
+        head sensor fault's noise, and the inputs' schedules the strategy reads (the originals, or a
+        plan's commands).
     car_noise : ndarray, shape (n, 4)
         The noise of the car's signals per instant: pressure [Pa], belt force [N], payout [m], vehicle
         acceleration [m/s^2].

@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from ..controllers.discrete import controller_state
 from ..controllers.monitor import FALLBACKS, MONITOR_REASONS, MONITOR_VECTOR_SIZE, MonitorParams, monitor_state
-from ..controllers.strategies import NONE, Strategy
+from ..controllers.strategies import NONE, Planned, Strategy
 from ..crash import dynamics
 from ..crash.actuators import ActuatorParams, actuator_state
 from ..crash.sensors import FAULT_STATE_SIZE, FaultParams, SensorParams, fault_vector
@@ -92,6 +92,10 @@ class LoopProgram:
 
     def __post_init__(self) -> None:
         check_feedback(self.feedback)
+        if isinstance(self.strategy, Planned) and self.reference.plan is None:
+            raise ParameterError(
+                "strategy = Planned: its reference carries no plan (make it with loop.plan.PlannedReference)"
+            )
 
     @property
     def estimates(self) -> bool:
@@ -137,7 +141,7 @@ class BoundLoop:
     """A :class:`LoopProgram` bound to one run of ``n`` instants: the groups of :func:`~.period.loop_period`."""
 
     time_s: FloatArray
-    drive: tuple[FloatArray, FloatArray, FloatArray, FloatArray]
+    drive: tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]
     car_noise: FloatArray
     config: FloatArray
     blocks: tuple[FloatArray, ...]
@@ -218,6 +222,17 @@ def _scalars(phi0: float, vent0: float) -> FloatArray:
     return np.array([values[k] for k in SCALAR_SLOTS], dtype=float)
 
 
+def _schedules(
+    program: LoopProgram, time_s: FloatArray, phi0: FloatArray, vent0: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """The inputs' schedules the strategy reads: the reference's plan held on ``time_s``, else the originals."""
+    plan = program.reference.plan
+    if plan is None:
+        return np.ascontiguousarray(phi0, dtype=float), np.ascontiguousarray(vent0, dtype=float)
+    k = np.clip(np.searchsorted(plan.time_s, time_s + 1e-12, side="right") - 1, 0, plan.time_s.size - 1)
+    return np.ascontiguousarray(plan.inflator_kg_per_s[k]), np.ascontiguousarray(plan.vent_area_m2[k])
+
+
 def bind(program: LoopProgram, plant: Plant, original: InputSchedule, time_s: FloatArray) -> BoundLoop:
     """``program`` bound to a run of ``plant`` on the instants ``time_s``.
 
@@ -245,6 +260,7 @@ def bind(program: LoopProgram, plant: Plant, original: InputSchedule, time_s: Fl
     n = time_s.size
     dt = plant.info.control_dt_s
     orig_phi, orig_vent = original.sample(time_s)
+    sched_phi, sched_vent = _schedules(program, time_s, orig_phi, orig_vent)
     est = _estimator(program, plant, sensors)
     valve = program.actuators or ActuatorParams()
     fault_numbers = fault_vector(
@@ -263,6 +279,8 @@ def bind(program: LoopProgram, plant: Plant, original: InputSchedule, time_s: Fl
             np.ascontiguousarray(orig_vent, dtype=float),
             np.interp(time_s, program.reference.time_s, program.reference.accel_mps2),
             fault.noise(n),
+            sched_phi,
+            sched_vent,
         ),
         car_noise=sensors.noise(n) if program.estimates else np.zeros((n, 4)),
         config=_config(program, plant.info, est.substeps),

@@ -2,12 +2,13 @@
 
 from .causal import BarrierPulseFit, CausalReference, CausalUpdate, OracleReference, ReferenceSource
 from .contact import PressureContactDetector
-from .design import ReferenceDesign, ReferenceError, ReferenceProfile, design_reference, smoothstep
+from .design import CommandPlan, ReferenceDesign, ReferenceError, ReferenceProfile, design_reference, smoothstep
 
 __all__ = [
     "BarrierPulseFit",
     "CausalReference",
     "CausalUpdate",
+    "CommandPlan",
     "OracleReference",
     "PressureContactDetector",
     "ReferenceDesign",

@@ -49,7 +49,15 @@ if TYPE_CHECKING:
     from ..crash.model import CrashModel
     from ..plant import SimulationResult
 
-__all__ = ["BarrierPulseFit", "CausalReference", "CausalUpdate", "OracleReference", "ReferenceSource"]
+__all__ = [
+    "BarrierPulseFit",
+    "CausalReference",
+    "CausalUpdate",
+    "CrashPrediction",
+    "OracleReference",
+    "ReferenceSource",
+    "compose_updates",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -97,6 +105,28 @@ class BarrierPulseFit:
                 best = sol
         assert best is not None
         return dataclasses.replace(structure, impact_speed_mps=float(best.x[0]))
+
+
+@dataclass(frozen=True, eq=False)
+class CrashPrediction:
+    """One update of a causal design: when, the crash estimated then, the car's model of it and its conventional run.
+
+    Attributes
+    ----------
+    time_s : float
+        The update's time t_u [s]; only sensor samples up to it were used.
+    pulse : BarrierPulse
+        The estimated crash pulse.
+    model : CrashModel
+        The car's model with that pulse (this occupant in this seat).
+    conventional : SimulationResult
+        Its conventional airbag's run.
+    """
+
+    time_s: float
+    pulse: BarrierPulse
+    model: CrashModel
+    conventional: SimulationResult
 
 
 @dataclass(frozen=True)
@@ -174,13 +204,18 @@ class CausalReference:
         """The causal reference of the crash whose crash sensor ``conventional`` recorded (its vehicle channel)."""
         return self.design_online(model, conventional.time_s, conventional.vehicle.accel_mps2)[0]
 
-    def design_online(
-        self, model: CrashModel, sensor_time_s: FloatArray, sensor_accel_mps2: FloatArray
-    ) -> tuple[ReferenceProfile, tuple[CausalUpdate, ...]]:
-        """Design at every update from the sensor samples up to it; the composed reference and the updates.
+    def design_on(self, model: CrashModel, predicted: SimulationResult) -> ReferenceProfile:
+        """The reference of one update: designed on a predicted crash (contact on its bag pressure, if asked)."""
+        contact = self.detector.detect(model, predicted) if self.design.start_at_contact else None
+        return design_reference(predicted, self.design, contact_s=contact)
 
-        Only ``sensor_accel_mps2[sensor_time_s <= t_u]`` reaches the design of
-        the update at t_u.
+    def predictions(
+        self, model: CrashModel, sensor_time_s: FloatArray, sensor_accel_mps2: FloatArray
+    ) -> tuple[CrashPrediction, ...]:
+        """The crash predicted at every update where the estimate changed, from the sensor samples up to it.
+
+        Only ``sensor_accel_mps2[sensor_time_s <= t_u]`` reaches the
+        prediction of the update at t_u.
         """
         from ..crash.model import CrashModel as _Model
 
@@ -188,33 +223,54 @@ class CausalReference:
         structure = scenario.pulse if isinstance(scenario.pulse, BarrierPulse) else BarrierPulse()
         t_sensor = np.asarray(sensor_time_s, dtype=float)
         a_sensor = np.asarray(sensor_accel_mps2, dtype=float)
-        pieces: list[tuple[float, ReferenceProfile]] = []
-        updates: list[CausalUpdate] = []
-        speed = math.nan
+        out: list[CrashPrediction] = []
         for t_u in self.update_times():
             seen = t_sensor <= t_u + 1e-12
             estimate = self.estimator.estimate(t_sensor[seen], a_sensor[seen], structure)
-            if pieces and abs(estimate.impact_speed_mps - speed) <= self.change_tolerance * speed:
-                continue  # the estimate holds: keep the reference
-            speed = estimate.impact_speed_mps
+            if out and abs(estimate.impact_speed_mps - out[-1].pulse.impact_speed_mps) <= (
+                self.change_tolerance * out[-1].pulse.impact_speed_mps
+            ):
+                continue  # the estimate holds: keep the design
             car = _Model(dataclasses.replace(scenario, pulse=estimate))
-            predicted = car.simulate()
-            contact = self.detector.detect(car, predicted) if self.design.start_at_contact else None
-            profile = design_reference(predicted, self.design, contact_s=contact)
-            pieces.append((float(t_u), profile))
-            updates.append(CausalUpdate(float(t_u), speed, profile.plateau_mps2, profile.limited_by))
-        return _compose(pieces), tuple(updates)
+            out.append(CrashPrediction(float(t_u), estimate, car, car.simulate()))
+        return tuple(out)
+
+    def design_online(
+        self, model: CrashModel, sensor_time_s: FloatArray, sensor_accel_mps2: FloatArray
+    ) -> tuple[ReferenceProfile, tuple[CausalUpdate, ...]]:
+        """Design at every update from the sensor samples up to it; the composed reference and the updates.
+
+        Only ``sensor_accel_mps2[sensor_time_s <= t_u]`` reaches the design of
+        the update at t_u (:meth:`predictions`).
+        """
+        pieces: list[tuple[float, ReferenceProfile]] = []
+        updates: list[CausalUpdate] = []
+        for p in self.predictions(model, sensor_time_s, sensor_accel_mps2):
+            profile = self.design_on(p.model, p.conventional)
+            pieces.append((p.time_s, profile))
+            updates.append(CausalUpdate(p.time_s, p.pulse.impact_speed_mps, profile.plateau_mps2, profile.limited_by))
+        return compose_updates(pieces), tuple(updates)
 
 
-def _compose(pieces: list[tuple[float, ReferenceProfile]]) -> ReferenceProfile:
-    """Each design's reference from its update time on (the first's also before it); the last design's figures."""
+def compose_updates(pieces: list[tuple[float, ReferenceProfile]]) -> ReferenceProfile:
+    """Each design's reference (and plan) from its update time on (the first's also before it); the last's figures."""
     first, last = pieces[0][1], pieces[-1][1]
     t = last.time_s
     accel = first.accel_mps2.copy()
+    plans = [p.plan for _, p in pieces]
+    phi = vent = None
+    if all(plan is not None for plan in plans):
+        phi, vent = plans[0].inflator_kg_per_s.copy(), plans[0].vent_area_m2.copy()  # type: ignore[union-attr]
     for t_u, profile in pieces[1:]:
         later = t >= t_u - 1e-12
         accel[later] = profile.accel_mps2[later]
-    return dataclasses.replace(last, accel_mps2=accel, hic36=hic36(t, accel).value)
+        if phi is not None and vent is not None and profile.plan is not None:
+            phi[later], vent[later] = profile.plan.inflator_kg_per_s[later], profile.plan.vent_area_m2[later]
+    plan = last.plan
+    if plan is not None and phi is not None and vent is not None:
+        spent = sum(p.evaluations for p in plans if p is not None)
+        plan = dataclasses.replace(plan, inflator_kg_per_s=phi, vent_area_m2=vent, evaluations=spent)
+    return dataclasses.replace(last, accel_mps2=accel, hic36=hic36(t, accel).value, plan=plan)
 
 
 ReferenceSource = OracleReference | CausalReference

@@ -51,7 +51,7 @@ from ..injury import hic36
 from ..plant import SimulationResult
 from ..signals import Output
 
-__all__ = ["ReferenceDesign", "ReferenceError", "ReferenceProfile", "design_reference", "smoothstep"]
+__all__ = ["CommandPlan", "ReferenceDesign", "ReferenceError", "ReferenceProfile", "design_reference", "smoothstep"]
 
 FloatArray = NDArray[np.float64]
 
@@ -159,6 +159,39 @@ class ReferenceDesign:
 
 
 @dataclass(frozen=True, eq=False)
+class CommandPlan:
+    """Commands planned for the control window: the feedforward of planned control.
+
+    A plan is the best command schedule found for a crash (the achievable
+    bound's search, :mod:`active_airbag.loop.plan`), the crash being the real
+    one (oracle) or the one the car predicts (causal). The loop sends these
+    commands and corrects them with its controllers on the error to the
+    plan's own head deceleration (the profile's ``accel_mps2``).
+
+    Attributes
+    ----------
+    time_s : ndarray
+        The profile's instants [s].
+    inflator_kg_per_s, vent_area_m2 : ndarray
+        The commands at each instant [kg/s, m^2], held over the period that
+        follows; before the control start the original inputs.
+    planned_hic36 : float
+        HIC36 of the plan on the crash it was planned on [-].
+    planned_on : str
+        That crash, in words.
+    evaluations : int
+        Crash runs the plan's search spent (all updates together).
+    """
+
+    time_s: FloatArray
+    inflator_kg_per_s: FloatArray
+    vent_area_m2: FloatArray
+    planned_hic36: float
+    planned_on: str
+    evaluations: int
+
+
+@dataclass(frozen=True, eq=False)
 class ReferenceProfile:
     """A designed reference and what perfect tracking would give.
 
@@ -182,6 +215,10 @@ class ReferenceProfile:
         ``"space"`` (the plateau is as low as the space allows; all of it is
         used) or ``"time"`` (as low as the shortest return allows; the head
         stops with space left).
+    plan : CommandPlan or None
+        Planned control's commands (:class:`CommandPlan`); then ``accel_mps2``
+        is the plan's head acceleration and the plateau figures are those of
+        the plateau design the plan started from. None for a plateau reference.
     """
 
     time_s: FloatArray
@@ -196,6 +233,7 @@ class ReferenceProfile:
     space_m: float
     hic36: float
     limited_by: str = "space"
+    plan: CommandPlan | None = None
 
     @property
     def space_used_m(self) -> float:
@@ -222,6 +260,7 @@ class ReferenceProfile:
             space_m=self.space_m,
             hic36=hic36(self.time_s, a).value,
             limited_by=self.limited_by,
+            plan=self.plan,
         )
 
 
