@@ -17,12 +17,13 @@ from active_airbag.controllers import (
     Parallel,
 )
 from active_airbag.controllers.monitor import MonitorParams
+from active_airbag.controllers.strategies import Planned
 from active_airbag.crash import CrashModel
 from active_airbag.crash.actuators import ActuatorParams
 from active_airbag.crash.sensors import FaultParams
 from active_airbag.loop import DualInputLoop, SingleInputLoop
 from active_airbag.plant import SelfRunningLoop
-from active_airbag.reference import design_reference
+from active_airbag.reference import CommandPlan, design_reference
 from active_airbag.scenarios import get_scenario
 from active_airbag.sysid.experiments import InflatorChannel, VentChannel
 
@@ -71,9 +72,23 @@ def _loops(model, reference):
     yield DualInputLoop(INFLATOR, VENT, OutputSwitching(), reference, vent_ref, actuators=actuators)
     yield DualInputLoop(INFLATOR, VENT, OutputSwitching(), reference, vent_ref, feedback="estimated")
     yield DualInputLoop(INFLATOR, VENT, OutputSwitching(), reference, vent_ref, monitor=MonitorParams())
+    planned = _planned(model, reference)
+    yield DualInputLoop(INFLATOR, VENT, Planned(), planned, vent_ref)
+    yield DualInputLoop(INFLATOR, VENT, Planned(), planned, vent_ref, actuators=actuators, monitor=MonitorParams())
 
 
-LOOPS = 8
+def _planned(model, reference):
+    """A plan of its own (no search): the original inputs with the vent 1.5x wider from 40 ms, to the run's end."""
+    t = reference.time_s
+    phi, vent = model.original_inputs().sample(t)
+    vent = np.where(t >= 0.040, 1.5 * vent, vent)
+    plan = CommandPlan(
+        time_s=t, inflator_kg_per_s=phi, vent_area_m2=vent, planned_hic36=np.nan, planned_on="by hand", evaluations=0
+    )
+    return dataclasses.replace(reference, plan=plan, end_s=model.info.end_time_s)
+
+
+LOOPS = 10
 
 
 @pytest.mark.parametrize("index", range(LOOPS))

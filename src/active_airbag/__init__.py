@@ -21,8 +21,8 @@ reference; the modules behind them are the package's folders):
   :class:`DesignCriteria`, :func:`tune`;
 * the loop: :class:`SingleInputLoop`, :class:`DualInputLoop`, the strategies
   :class:`Parallel`, :class:`ErrorSwitching`, :class:`OutputSwitching`,
-  :class:`MonitorParams`, :class:`ActuatorParams`, :class:`LoopProgram`,
-  :func:`run_loop`;
+  :class:`Planned` with its :class:`PlannedReference`, :class:`MonitorParams`,
+  :class:`ActuatorParams`, :class:`LoopProgram`, :func:`run_loop`;
 * studies: :func:`load_study`, :func:`run_study`, :func:`read_results`;
 * the thesis end to end: :func:`reproduce`;
 * errors: :class:`AirbagError`, :class:`ParameterError`,
@@ -77,6 +77,8 @@ _FACE = {
     "Parallel": "controllers",
     "ErrorSwitching": "controllers",
     "OutputSwitching": "controllers",
+    "Planned": "controllers",
+    "PlannedReference": "loop",
     "MonitorParams": "controllers.monitor",
     "ActuatorParams": "crash.actuators",
     "LoopProgram": "loop",
@@ -111,6 +113,8 @@ __all__ = [
     "OutputSwitching",
     "Parallel",
     "ParameterError",
+    "Planned",
+    "PlannedReference",
     "Plant",
     "PlantCheckError",
     "PlantInfo",
@@ -159,7 +163,15 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:  # the same names for type checkers and the API reference
     from .checker import PlantCheckError, check_plant
-    from .controllers import DesignCriteria, ErrorSwitching, LoopShapingController, OutputSwitching, Parallel, tune
+    from .controllers import (
+        DesignCriteria,
+        ErrorSwitching,
+        LoopShapingController,
+        OutputSwitching,
+        Parallel,
+        Planned,
+        tune,
+    )
     from .controllers.design import design_input, design_inputs
     from .controllers.monitor import MonitorParams
     from .crash.actuators import ActuatorParams
@@ -169,7 +181,7 @@ if TYPE_CHECKING:  # the same names for type checkers and the API reference
     from .evaluation import CrashSummary, InjuryTable, injury_table, summarize
     from .fmi import FmuPlant
     from .injury import hic36
-    from .loop import DualInputLoop, LoopProgram, SingleInputLoop, run_loop
+    from .loop import DualInputLoop, LoopProgram, PlannedReference, SingleInputLoop, run_loop
     from .plant import Plant, PlantInfo, RunOptions, SimulationResult, simulate_stepwise
     from .reference import CausalReference, design_reference
     from .report import reproduce

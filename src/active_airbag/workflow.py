@@ -46,9 +46,9 @@ from .crash.model import CrashModel
 from .errors import ParameterError
 from .evaluation import CrashSummary, summarize
 from .loop.dual import DeadZoneSweep, DualInputLoop, DualInputResult, run_dual_input, sweep_dead_zone
+from .loop.plan import PlannedReference
 from .loop.single import ClosedLoopResult, LtiLoopResult, SingleInputLoop, run_single_input, simulate_lti
 from .plant import Plant, SimulationResult
-from .loop.plan import PlannedReference
 from .reference import OracleReference, ReferenceDesign, ReferenceProfile, ReferenceSource, design_reference
 from .sysid import Identification, identify, superposition_check
 from .sysid.experiments import Superposition

@@ -253,6 +253,9 @@ bandwidth_hz = number("a finite frequency > 0 [Hz]", 0.0, math.inf, low_open=Tru
 dead_zone_g = number("a dead zone in [0, 20] g", 0.0, 20.0)
 """``--dead-zone-g``."""
 
+evaluations = count("an integer in [20, 1000000]", 20, 1_000_000)
+"""``--evaluations`` of ``bound`` and ``--plan-evaluations`` of ``simulate``: crash runs of a search."""
+
 
 onset_ms = number("an onset in [0, 300) ms", 0.0, 300.0, high_open=True)
 """``--onset-ms`` (checked against the crash by the scenario)."""

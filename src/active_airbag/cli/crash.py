@@ -17,6 +17,7 @@ from ._common import (
     bandwidth_hz,
     crash_table,
     dead_zone_g,
+    evaluations,
     output_folder,
     output_options,
     plant_of,
@@ -30,8 +31,13 @@ if TYPE_CHECKING:
     from ..plant import Plant
 
 
-CONTROLLERS = ("inflator", "vent", "parallel", "error-switching", "output-switching")
-"""``simulate --controller``: one input (thesis chapter 3), or both under a strategy (chapter 4)."""
+CONTROLLERS = ("inflator", "vent", "parallel", "error-switching", "output-switching", "planned")
+"""``simulate --controller``: one input (thesis chapter 3), both under a strategy (chapter 4), or planned
+control (the default of a bare ``--controller``: the best schedule for the crash the car predicts, corrected
+by both controllers)."""
+
+DEFAULT_CONTROLLER = "planned"
+"""What ``simulate --controller`` runs without a name: the toolkit's best strategy."""
 
 
 def _closed_loop(model: Plant, args: argparse.Namespace) -> tuple[ClosedLoopResult, dict[str, object]]:
@@ -39,8 +45,17 @@ def _closed_loop(model: Plant, args: argparse.Namespace) -> tuple[ClosedLoopResu
     from ..controllers import BackCalculation, IntegratorReset
     from ..controllers.monitor import MonitorParams
     from ..controllers.saved import crash_digest, read_design
-    from ..controllers.strategies import ErrorSwitching, InflatorOnly, OutputSwitching, Parallel, Strategy, VentOnly
-    from ..reference import CausalReference, ReferenceDesign
+    from ..controllers.strategies import (
+        ErrorSwitching,
+        InflatorOnly,
+        OutputSwitching,
+        Parallel,
+        Planned,
+        Strategy,
+        VentOnly,
+    )
+    from ..loop.plan import PlannedReference
+    from ..reference import CausalReference, OracleReference, ReferenceDesign
     from ..scenarios import design_scenario
     from ..workflow import control_crash
 
@@ -67,12 +82,17 @@ def _closed_loop(model: Plant, args: argparse.Namespace) -> tuple[ClosedLoopResu
         "parallel": Parallel(),
         "error-switching": ErrorSwitching(dead_zone),
         "output-switching": OutputSwitching(dead_zone),
+        "planned": Planned(),
     }
     design = ReferenceDesign(scale=args.reference_scale)
+    source: CausalReference | PlannedReference | None = CausalReference(design=design) if chosen == "causal" else None
+    if args.controller == "planned":
+        known = CausalReference(design=design) if chosen == "causal" else OracleReference(design=design)
+        source = PlannedReference(source=known, evaluations=args.plan_evaluations)
     run = control_crash(
         model,
         strategies[args.controller],
-        reference=CausalReference(design=design) if chosen == "causal" else None,
+        reference=source,
         reference_design=design,
         anti_windup=BackCalculation() if args.anti_windup == "back-calculation" else IntegratorReset(),
         feedback=args.feedback,
@@ -234,7 +254,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     sim.add_argument(
         "--controller",
         choices=CONTROLLERS,
-        help="close the loop on one input, or on both under a strategy (thesis chapters 3 and 4)",
+        nargs="?",
+        const=DEFAULT_CONTROLLER,
+        help="close the loop on one input, on both under a strategy (thesis chapters 3 and 4), or planned (the "
+        f"best schedule for the crash the car predicts, corrected by feedback; without a name: {DEFAULT_CONTROLLER})",
+    )
+    sim.add_argument(
+        "--plan-evaluations",
+        type=evaluations,
+        default=1500,
+        help="crash runs of each plan's search (--controller planned; default 1500)",
     )
     sim.add_argument(
         "--reference",

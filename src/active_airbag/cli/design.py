@@ -19,6 +19,7 @@ from ._common import (
     bandwidth_hz,
     count,
     dead_zone_g,
+    evaluations,
     number,
     output_folder,
     output_options,
@@ -371,9 +372,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     bnd.add_argument(
         "--optimizer", choices=("cma", "differential-evolution"), default="cma", help="CMA-ES, or SciPy's DE (check)"
     )
-    bnd.add_argument(
-        "--evaluations", type=count("an integer in [20, 1000000]", 20, 1_000_000), default=3000, help="crash runs"
-    )
+    bnd.add_argument("--evaluations", type=evaluations, default=3000, help="crash runs")
     bnd.add_argument("--seed", type=count("an integer in [0, 2147483646]", 0, 2**31 - 2), default=0, help="seed")
     bnd.add_argument(
         "--start-ms",

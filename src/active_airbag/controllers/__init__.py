@@ -3,7 +3,7 @@
 from .discrete import BackCalculation, DiscreteController, IntegratorReset, NoAntiWindup
 from .loopshaping import DesignCriteria, GridMargins, LoopMargins, LoopShapingController, grid_margins, loop_margins
 from .sampled import sampled_loop, sampled_loop_margins
-from .strategies import ErrorSwitching, InflatorOnly, OutputSwitching, Parallel, VentOnly
+from .strategies import ErrorSwitching, InflatorOnly, OutputSwitching, Parallel, Planned, VentOnly
 from .tuning import ControllerDesign, evaluate_design, gain_for_bandwidth, tune
 
 __all__ = [
@@ -20,6 +20,7 @@ __all__ = [
     "NoAntiWindup",
     "OutputSwitching",
     "Parallel",
+    "Planned",
     "VentOnly",
     "evaluate_design",
     "gain_for_bandwidth",

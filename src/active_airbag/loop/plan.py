@@ -144,9 +144,7 @@ class PlannedReference:
             planned_on=planned_on,
             evaluations=spent,
         )
-        return dataclasses.replace(
-            plateau, accel_mps2=head, end_s=model.info.end_time_s, hic36=hic, plan=plan
-        )
+        return dataclasses.replace(plateau, accel_mps2=head, end_s=model.info.end_time_s, hic36=hic, plan=plan)
 
 
 def _search(model: CrashModel, options: BoundOptions) -> tuple[FloatArray, FloatArray, FloatArray, float, int]:

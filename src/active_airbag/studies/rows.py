@@ -57,6 +57,8 @@ def run_key(spec: StudySpec, point: RunPoint, text: str | None) -> str:
         )
         if spec.bound_evaluations:  # the row then carries the crash's bound too
             basis += f"\nbound_evaluations={spec.bound_evaluations}"
+        if point.strategy == "planned":
+            basis += f"\nplan_evaluations={spec.plan_evaluations}"
     return hashlib.sha256(f"{basis}\nstrategy={point.strategy}".encode()).hexdigest()[:20]
 
 
@@ -127,21 +129,24 @@ def _run_scenario(spec: StudySpec, point: RunPoint, scenario: Any, row: dict[str
     if point.strategy == "conventional":
         return conventional  # before the control imports: python-control and scipy.signal cost a worker 3-4 s
     from ..controllers.monitor import MonitorParams
-    from ..controllers.strategies import OutputSwitching
+    from ..controllers.strategies import OutputSwitching, Planned
     from ..loop.dual import DualInputLoop
+    from ..loop.plan import PlannedReference
     from ..loop.single import ClosedLoopResult
     from ..reference import CausalReference, OracleReference, ReferenceDesign
 
     if spec.controllers is None:
         raise ParameterError("a controlled strategy needs the study's controllers (studies.spec.with_controllers)")
     design = ReferenceDesign(start_at_contact=spec.start_at_contact)
-    source = CausalReference(design=design) if point.reference == "causal" else OracleReference(design=design)
+    known = CausalReference(design=design) if point.reference == "causal" else OracleReference(design=design)
+    planned = point.strategy == "planned"
+    source = PlannedReference(source=known, evaluations=spec.plan_evaluations) if planned else known
     reference = source.reference(model, conventional)
     inflator, vent = spec.controllers
     loop = DualInputLoop(
         inflator,
         vent,
-        OutputSwitching(spec.dead_zone_mps2),
+        Planned() if planned else OutputSwitching(spec.dead_zone_mps2),
         reference,
         model.info.vent_reference_m2,
         actuators=scenario.actuators,

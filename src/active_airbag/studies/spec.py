@@ -10,6 +10,7 @@ A study file (TOML)::
     dead_zone_g = 2.0                 # output switching's dead zone (default 2 g)
     control_start = "contact"         # control from head-bag contact when before 35 ms (default), or "fixed"
     bound_evaluations = 3000          # also each crash's achievable bound (airbag bound), that many runs (optional)
+    plan_evaluations = 1500           # the "planned" strategy's search per plan (default 1500)
     batch_size = 24                   # runs per task on the cluster (optional)
     outputs = ["hic36", "nij"]        # figure columns to keep (optional; all by default)
 
@@ -95,10 +96,18 @@ __all__ = [
 CRASH_MODES = {"full-frontal": 1.0, "offset": 0.6}
 """The ``crash`` axis: the share of the front structure a barrier pulse engages (docs/model.md)."""
 
-STRATEGIES = ("conventional", "output_switching", "output_switching_estimated", "output_switching_monitored")
+STRATEGIES = (
+    "conventional",
+    "output_switching",
+    "output_switching_estimated",
+    "output_switching_monitored",
+    "planned",
+)
 """Strategies a study can run: the conventional airbag; output switching of both inputs (thesis chapter 4) on
 the head sensor, on the head's acceleration estimated from the car's signals (:mod:`active_airbag.estimation`),
-and on the head sensor with the monitor and its fallback (:mod:`active_airbag.controllers.monitor`)."""
+and on the head sensor with the monitor and its fallback (:mod:`active_airbag.controllers.monitor`); planned
+control, the best schedule for the crash its reference knows, corrected by both controllers
+(:mod:`active_airbag.loop.plan`)."""
 
 REFERENCES = ("causal", "oracle")
 """Where a controlled strategy's reference comes from (:mod:`active_airbag.reference.causal`)."""
@@ -116,6 +125,7 @@ _TOP_KEYS = (
     "dead_zone_g",
     "control_start",
     "bound_evaluations",
+    "plan_evaluations",
     "batch_size",
     "outputs",
     "axes",
@@ -223,6 +233,9 @@ class StudySpec:
     bound_evaluations : int
         Crash runs of each controlled crash's achievable bound (:mod:`active_airbag.loop.bound`;
         ``bound_hic36`` and ``controlled_to_bound`` in its rows); 0 for none.
+    plan_evaluations : int
+        Crash runs of each plan's search for the ``planned`` strategy
+        (:class:`~active_airbag.loop.plan.PlannedReference`).
     """
 
     name: str
@@ -242,6 +255,7 @@ class StudySpec:
     controllers: tuple[Any, Any] | None = None
     start_at_contact: bool = True
     bound_evaluations: int = 0
+    plan_evaluations: int = 1500
 
     @property
     def controlled(self) -> bool:
@@ -485,6 +499,14 @@ def _bound_evaluations(value: Any) -> int:
     return value
 
 
+def _plan_evaluations(value: Any) -> int:
+    if value is None:
+        return 1500
+    if isinstance(value, bool) or not isinstance(value, int) or not 20 <= value <= 1_000_000:
+        raise ScenarioError(f"study file: plan_evaluations = {value!r}: must be an integer in [20, 1000000]")
+    return value
+
+
 def _control_start(value: Any) -> bool:
     if value is None or value == "contact":
         return True
@@ -566,6 +588,7 @@ def study_from_dict(data: dict[str, Any], *, folder: Path, default_name: str) ->
         dead_zone_mps2=_dead_zone(data.get("dead_zone_g")),
         start_at_contact=_control_start(data.get("control_start")),
         bound_evaluations=_bound_evaluations(data.get("bound_evaluations")),
+        plan_evaluations=_plan_evaluations(data.get("plan_evaluations")),
     )
     if plant is not None and spec.controlled:
         raise ScenarioError(
