@@ -111,6 +111,11 @@ def _closed_loop(model: Plant, args: argparse.Namespace) -> tuple[ClosedLoopResu
         "design_warnings": list(run.warnings),
         **run.figures,
     }
+    plan = run.loop.reference.plan
+    if plan is not None:
+        figures["planned_hic36"] = plan.planned_hic36
+        figures["planned_on"] = plan.planned_on
+        figures["plan_evaluations"] = plan.evaluations
     return run.loop, figures
 
 
@@ -186,6 +191,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
                 + (" (this crash)" if extra["design_crash_is_this_crash"] else "")
                 + f", {extra['reference']} reference"
             )
+            if "planned_hic36" in extra:
+                print(f"plan: HIC36 {extra['planned_hic36']:.1f} on {extra['planned_on']}")
             if "bound_hic36" in extra:
                 print(
                     f"achievable bound HIC36 {extra['bound_hic36']:.1f}: controlled / bound "
