@@ -10,6 +10,7 @@ from pathlib import Path
 
 from ..constants import GRAVITY_MPS2
 from ..loop.requirements import ActuatorRequirements
+from .planned import PLAN_EVALUATIONS, PlannedStudy
 from .results import THESIS, THESIS_HIC36, EstimatedFeedback, Reproduction
 
 __all__ = ["render_report"]
@@ -96,13 +97,60 @@ def _actuator_section(study: ActuatorRequirements | None, figs: Mapping[str, Pat
     ]
 
 
+def _planned_section(study: PlannedStudy | None, figs: Mapping[str, Path]) -> list[str]:
+    """Section 7: planned control against the achievable bound and output switching (the embedded model)."""
+    if study is None:
+        return []
+    rows = [
+        [
+            c.actuators,
+            _num(c.conventional_hic36),
+            _num(c.bound_hic36),
+            _num(c.planned_hic36),
+            _num(c.planned_hic36 / c.conventional_hic36, ".2f"),
+            _num(c.planned_hic36 / c.bound_hic36, ".2f"),
+            _num(c.planned_strike),
+            _num(c.output_switching_hic36),
+            _num(c.output_switching_strike),
+        ]
+        for c in study.cases
+    ]
+    return [
+        "<h2>7. Planned control and the achievable bound</h2>",
+        "<p>The achievable bound is the lowest HIC36 any controller could reach on this crash with these "
+        "actuators: the best open-loop command schedule, found by CMA-ES through the loop's own semantics "
+        "(control from t<sub>c</sub>, every command through the actuators, strikes as constraints). Planned "
+        "control sends the same kind of schedule ahead, made on the crash the car predicts from its crash "
+        "sensor's first milliseconds, and both controllers correct it on the error to the deceleration the "
+        "plan expects (causal). Output switching tracks the causal plateau reference. The controllers are "
+        f"designed through the same actuators; each plan's search has {PLAN_EVALUATIONS} crash runs "
+        "(<code>airbag bound</code> and <code>airbag simulate --controller planned</code> run the same on any "
+        "scenario).</p>",
+        _table(
+            [
+                "actuators",
+                "conventional",
+                "bound",
+                "planned, causal",
+                "/ conventional",
+                "/ bound",
+                "strike",
+                "output switching, causal",
+                "strike",
+            ],
+            rows,
+        ),
+        _img(figs, "planned", "Planned control, output switching and the bound with finite actuators"),
+    ]
+
+
 def _estimated_section(est: EstimatedFeedback | None) -> list[str]:
-    """Section 7: output switching on the head's deceleration estimated from the car's signals (embedded model)."""
+    """Section 8: output switching on the head's deceleration estimated from the car's signals (embedded model)."""
     if est is None:
         return []
     g = GRAVITY_MPS2
     return [
-        "<h2>7. Feedback from signals a car has</h2>",
+        "<h2>8. Feedback from signals a car has</h2>",
         "<p>No car measures the occupant's head. An extended Kalman filter on the crash model of the car's nominal "
         "occupant estimates the head's deceleration from the vehicle acceleration, the bag pressure, the belt "
         "force and the belt payout (docs/faults.md); output switching then feeds back the estimate instead of the "
@@ -264,6 +312,7 @@ def _control_sections(rep: Reproduction, figs: Mapping[str, Path]) -> list[str]:
         _img(figs, "strategy_output_switching", "Controller-output switching (thesis fig. 4.8)"),
         _img(figs, "dead_zone", "Dead-zone sweep: HIC, tracking and actuator overlap against d"),
         *_actuator_section(rep.actuators, figs),
+        *_planned_section(rep.planned, figs),
     ]
     return parts
 

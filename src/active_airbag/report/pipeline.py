@@ -40,6 +40,7 @@ from ..sysid.plots import identification_figure_jobs
 from ..workflow import THESIS_STAGES, THESIS_VENT_REFERENCE_SCALE, ThesisRun, run_dual, run_thesis
 from .html import render_report
 from .kinematics import draw_kinematics
+from .planned import PlannedStudy, planned_study, plot_planned
 from .results import RUN_KEYS, EstimatedFeedback, HeadlineRun, Reproduction, controlled_runs
 
 __all__ = ["planned_files", "reproduce"]
@@ -61,12 +62,15 @@ FIGURE_NAMES = (
     "strategy_error_switching",
     "strategy_output_switching",
     "actuators",
+    "planned",
     "kinematics",
 )
-"""The report's figures, in the order drawn (``actuators`` and ``kinematics``: the embedded model only)."""
+"""The report's figures, in the order drawn (``actuators``, ``planned`` and ``kinematics``: the embedded model
+only)."""
 
-EMBEDDED_ONLY = ("actuators", "kinematics")
-"""Figures of what only the embedded model has: its actuators' requirements study and its geometry."""
+EMBEDDED_ONLY = ("actuators", "planned", "kinematics")
+"""Figures of what only the embedded model has: its actuators' requirements study, planned control through its
+actuators, and its geometry."""
 
 Progress = Callable[[str, int, int], None]
 
@@ -74,9 +78,9 @@ Progress = Callable[[str, int, int], None]
 def planned_files(*, figures: bool = True, side_views: bool = True) -> list[str]:
     """The files ``reproduce`` writes, in the order they are put in place (``summary.json`` last).
 
-    ``side_views``: the kinematics figure and the actuators' requirements
-    study, drawn for the embedded model only (other plants report no
-    geometry and carry their own actuators).
+    ``side_views``: the kinematics figure, the actuators' requirements
+    study and planned control, drawn for the embedded model only (other
+    plants report no geometry and carry their own actuators).
     """
     names = [n for n in FIGURE_NAMES if side_views or n not in EMBEDDED_ONLY]
     pngs = [f"{name}.png" for name in names] if figures else []
@@ -287,8 +291,8 @@ def reproduce(
 
 def _figure_jobs(
     run: ThesisRun, plant: Plant, *, side_views: bool
-) -> tuple[list[FigureJob], ActuatorRequirements | None, EstimatedFeedback | None]:
-    """The report's figures of a thesis run, and on the embedded model its actuator and estimate studies."""
+) -> tuple[list[FigureJob], ActuatorRequirements | None, EstimatedFeedback | None, PlannedStudy | None]:
+    """The report's figures of a thesis run, and on the embedded model its actuator, estimate and plan studies."""
     baseline, ref = run.baseline, run.reference
     infl, vent = run.inflator, run.vent
     lti_loops, cl_ident, pq, sweeps = (
@@ -342,16 +346,19 @@ def _figure_jobs(
     ]
     actuators = None
     estimated: EstimatedFeedback | None = None
+    planned: PlannedStudy | None = None
     if side_views and isinstance(plant, CrashModel):
         estimated = _estimated_feedback(plant, run, ref)
         actuators = actuator_requirements(plant, infl.design.controller, vent.design.controller, ref)
         study = actuators
         jobs.append(FigureJob("actuators", lambda p: _fig_actuators(study, p)))
+        plans = planned = planned_study(plant)
+        jobs.append(FigureJob("planned", lambda p: plot_planned(plans, p)))
     if side_views:
         jobs.append(FigureJob("kinematics", lambda p: draw_kinematics(kinematic_panels, p)))
     if [f"{job.name}.png" for job in jobs] != planned_files(side_views=side_views)[: len(jobs)]:
         raise AssertionError("the report's figure list is out of date")  # pragma: no cover - a programming error
-    return jobs, actuators, estimated
+    return jobs, actuators, estimated, planned
 
 
 def _headline(run: ThesisRun) -> dict[str, HeadlineRun]:
@@ -376,7 +383,7 @@ def _headline(run: ThesisRun) -> dict[str, HeadlineRun]:
 def _reproduce(out: Path, plant: Plant, *, figures: bool, side_views: bool, progress: Progress | None) -> Reproduction:
     total = len(THESIS_STAGES) + 2  # the thesis's stages, then the figures and the report
     run = run_thesis(plant, progress=progress, total_stages=total)
-    jobs, actuators, estimated = _figure_jobs(run, plant, side_views=side_views)
+    jobs, actuators, estimated, planned = _figure_jobs(run, plant, side_views=side_views)
     figs = render_figures(jobs, out) if figures else {}
     if progress is not None:
         progress("figures", total - 1, total)
@@ -396,6 +403,7 @@ def _reproduce(out: Path, plant: Plant, *, figures: bool, side_views: bool, prog
         figures=tuple(sorted(figs)),
         actuators=actuators,
         estimated=estimated,
+        planned=planned,
     )
     (out / "report.html").write_text(render_report(result, figs), encoding="utf-8")
     (out / "summary.json").write_text(json.dumps(result.to_json(), indent=2), encoding="utf-8")

@@ -17,6 +17,7 @@ from ..loop.requirements import ActuatorRequirements
 from ..loop.single import ClosedLoopResult
 from ..plant import SimulationResult
 from ..workflow import THESIS_VENT_REFERENCE_SCALE, ThesisRun
+from .planned import PlannedStudy
 
 __all__ = [
     "RUN_KEYS",
@@ -168,6 +169,9 @@ class Reproduction:
         Output switching with real actuators (the embedded model only).
     estimated : EstimatedFeedback or None
         Output switching on the estimated deceleration (the embedded model only).
+    planned : PlannedStudy or None
+        Planned control against the bound and output switching, ideal and with finite actuators (the
+        embedded model only).
     """
 
     scenario: str
@@ -178,6 +182,7 @@ class Reproduction:
     figures: tuple[str, ...]
     actuators: ActuatorRequirements | None
     estimated: EstimatedFeedback | None
+    planned: PlannedStudy | None = None
 
     @property
     def hic36(self) -> dict[str, float]:
@@ -235,6 +240,8 @@ class Reproduction:
             summary["actuators"] = self.actuators.to_json()
         if self.estimated is not None:
             summary["estimated_feedback"] = self.estimated.to_json()
+        if self.planned is not None:
+            summary["planned"] = self.planned.to_json()
         summary["figures"] = list(self.figures)
         return summary
 
