@@ -40,6 +40,17 @@ def test_summary_has_the_keys(report):
     assert len(set(modes.values())) == 1, modes  # summary.json like every other output
 
 
+def test_planned_control_keeps_most_of_what_the_actuators_allow(report):
+    """With ideal and with finite actuators the causal planned loop is within 1.5x the bound, at most 0.35x the
+    conventional airbag's HIC36 and strikes nothing; the finite actuators allow no better than the ideal ones."""
+    out, _ = report
+    cases = {c["actuators"]: c for c in json.loads((out / "summary.json").read_text())["planned"]}
+    for case in cases.values():
+        assert case["planned_to_bound"] <= 1.5 and case["planned_to_conventional"] <= 0.35
+        assert not case["planned_strike"]
+    assert cases["finite"]["bound_hic36"] >= 0.95 * cases["ideal"]["bound_hic36"]
+
+
 def test_headline_results_follow_the_physics(report):
     _, result = report
     hic = result.hic36
@@ -117,6 +128,6 @@ def test_reports_of_other_plants_have_no_side_views():
 
     embedded, other = planned_files(), planned_files(side_views=False)
     assert "kinematics.png" in embedded and "kinematics.png" not in other
-    assert set(embedded) - set(other) == {"kinematics.png", "actuators.png"} and other[-1] == "summary.json"
+    assert set(embedded) - set(other) == {"kinematics.png", "actuators.png", "planned.png"} and other[-1] == "summary.json"
     with pytest.raises(ParameterError, match="not both"):
         reproduce("unused", scenario=get_scenario("thesis-baseline"), plant=CrashModel(get_scenario("thesis-baseline")))
