@@ -165,6 +165,9 @@ CASES: dict[str, Case] = {
     ),
     "design-without-controller": Case(("simulate", "--design", "d.json"), "--design needs --controller"),
     "bound-evaluations-zero": Case(("bound", "--evaluations", "0"), "--evaluations: '0': must be an integer in"),
+    "plan-evaluations-few": Case(
+        ("simulate", "--controller", "--plan-evaluations", "5"), "--plan-evaluations: '5': must be an integer in"
+    ),
     "bound-knot-nan": Case(("bound", "--knot-ms", "nan"), "--knot-ms: 'nan': must be a spacing in [1, 50] ms"),
     "bound-last-knot-past-run": Case(
         ("bound", "--last-knot-ms", "400"), "bound.last_knot_s = 0.4: must be within the run"

@@ -128,6 +128,8 @@ def test_reports_of_other_plants_have_no_side_views():
 
     embedded, other = planned_files(), planned_files(side_views=False)
     assert "kinematics.png" in embedded and "kinematics.png" not in other
-    assert set(embedded) - set(other) == {"kinematics.png", "actuators.png", "planned.png"} and other[-1] == "summary.json"
+    assert (
+        set(embedded) - set(other) == {"kinematics.png", "actuators.png", "planned.png"} and other[-1] == "summary.json"
+    )
     with pytest.raises(ParameterError, match="not both"):
         reproduce("unused", scenario=get_scenario("thesis-baseline"), plant=CrashModel(get_scenario("thesis-baseline")))

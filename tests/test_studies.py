@@ -542,3 +542,26 @@ def test_a_study_asks_for_each_crashs_bound_and_gets_controlled_over_bound(tmp_p
     assert row["controlled_to_bound"] == pytest.approx(row["hic36"] / row["bound_hic36"], rel=1e-12)
     with pytest.raises(ScenarioError, match="bound_evaluations = 5: must be 0"):
         load_study(_study(tmp_path, "bound_evaluations = 5\n[axes]\nimpact_speed_kmh = [56]\n", name="bad.toml"))
+
+
+def test_a_planned_study_runs_its_plan_on_each_crash_and_refuses_a_short_search(tmp_path):
+    """The ``planned`` strategy: a row per crash whose reference is its plan's (causal: the car's prediction)."""
+    import dataclasses
+
+    from active_airbag.controllers import LoopShapingController
+
+    f = _study(tmp_path, 'strategies = ["planned"]\nplan_evaluations = 40\n[axes]\nimpact_speed_kmh = [48, 56]\n')
+    spec = load_study(f)
+    assert (spec.plan_evaluations, spec.controlled) == (40, True)
+    fixed = (
+        LoopShapingController(gain=-0.025841, integrator_hz=100.0),
+        LoopShapingController(gain=0.2, integrator_hz=100.0),
+    )
+    run_study(dataclasses.replace(spec, controllers=fixed), str(tmp_path / "out"), workers=0)
+    rows = read_results(tmp_path / "out").to_pylist()
+    assert [r["status"] for r in rows] == ["ok", "ok"]
+    for row in rows:  # the plan beats the conventional airbag on its own prediction, and the run follows it
+        assert row["reference_hic36"] < row["conventional_hic36"]
+        assert row["hic36"] < row["conventional_hic36"]
+    with pytest.raises(ScenarioError, match="plan_evaluations = 5: must be an integer in"):
+        load_study(_study(tmp_path, "plan_evaluations = 5\n[axes]\nimpact_speed_kmh = [56]\n", name="bad.toml"))
