@@ -253,6 +253,31 @@ def _controller_rows(rep: Reproduction) -> list[list[str]]:
     return rows
 
 
+def _margin_rows(rep: Reproduction) -> list[list[str]]:
+    """Each loop's margins per operating point, continuous and as sampled (the design's margins)."""
+    rows = []
+    for channel, design in (("inflator", rep.run.inflator), ("vent", rep.run.vent)):
+        d = design.design
+        sampled = d.discrete_margins or (None,) * len(d.margins)
+        for tau, m, ms in zip(d.taus_s, d.margins, sampled, strict=True):
+            reduction = _num(m.gain_reduction_margin, ".3g") if m.conditionally_stable else "none"
+            increase = "none" if math.isinf(m.gain_margin) else _num(m.gain_margin, ".2f")
+            rows.append(
+                [
+                    channel,
+                    _num(tau * 1e3, ".0f"),
+                    _num(m.stable),
+                    increase,
+                    reduction,
+                    _num(m.phase_margin_deg),
+                    _num(m.sensitivity_peak_db),
+                    _num(m.bandwidth_hz, ".0f"),
+                    "-" if ms is None else f"{_num(ms.gain_margin, '.2f')} / {_num(ms.phase_margin_deg)}",
+                ]
+            )
+    return rows
+
+
 def _identification_figures(figs: Mapping[str, Path]) -> list[str]:
     """The identification figures of both inputs (thesis figures 2.4-2.10)."""
     parts: list[str] = []
@@ -283,6 +308,25 @@ def _control_sections(rep: Reproduction, figs: Mapping[str, Path]) -> list[str]:
             "Reference head deceleration and the head's excursion under perfect tracking (thesis fig. 3.3)",
         ),
         _table(["input", "k", "f_i [Hz]", "f_lpf [Hz]", "beta", "criteria not met"], _controller_rows(rep)),
+        "<p>Margins on every operating-point model: the increase margin (the smallest gain factor above 1 that "
+        "destabilises the loop), the reduction margin where the loop is conditionally stable (the largest factor "
+        "below 1 that does; none: no such factor), the phase margin at the 0 dB crossings, the |S| peak and the "
+        "bandwidth; the last column is the loop as it runs, sampled at the control period "
+        "(<code>airbag design --json</code>).</p>",
+        _table(
+            [
+                "input",
+                "tau [ms]",
+                "stable",
+                "increase margin",
+                "reduction margin",
+                "phase margin [deg]",
+                "|S| peak [dB]",
+                "bandwidth [Hz]",
+                "sampled: increase margin / phase margin",
+            ],
+            _margin_rows(rep),
+        ),
         _img(
             figs,
             "inflator_controller",
