@@ -5,8 +5,9 @@ crash the car then meets is controlled by those same controllers. ``airbag
 design --out DIR`` writes them as ``DIR/design.json``; ``airbag simulate
 --design FILE`` reads them instead of designing on the crash it runs. The
 file names its design crash by scenario and by a digest of the crash model's
-numbers (:func:`crash_digest`: every packed parameter, the pulse's samples,
-the actuators), so that a run can tell whether it is the design crash
+numbers (:func:`crash_digest`: every packed parameter, the initial state,
+the pulse's samples, the original inputs, the actuators and the run's
+settings), so that a run can tell whether it is the design crash
 itself (where the reference may know the whole crash) or another crash
 (where it must be causal).
 
@@ -49,7 +50,12 @@ _TOP_KEYS = ("kind", "version", "toolkit", "design_crash", "control_dt_s", "cont
 
 
 def crash_digest(model: Any) -> str:
-    """SHA-256 of what decides an embedded crash: the packed parameters, the pulse's samples, the actuators.
+    """SHA-256 of what decides an embedded crash: its parameters, initial state, pulse, inputs, actuators, run.
+
+    The packed parameters, the initial state, the pulse's samples, the
+    original inputs at the control instants, the actuators and the run's
+    control period, end and substeps: two crashes with the same digest run
+    the same for any input schedule.
 
     Parameters
     ----------
@@ -61,9 +67,15 @@ def crash_digest(model: Any) -> str:
     str
         Hex digest.
     """
+    from ..crash.model import initial_state
+
     digest = hashlib.sha256()
     dt = model.info.control_dt_s
-    for array in (model.params, *model.pulse_table, model.scenario.actuators.vector(dt), np.array([dt])):
+    sim = model.scenario.simulation
+    run = np.array([dt, sim.end_time_s, float(sim.substeps)])
+    inputs = model.original_inputs().sample(model.instants())
+    numbers = (model.params, initial_state(model.scenario), *model.pulse_table, *inputs)
+    for array in (*numbers, model.scenario.actuators.vector(dt), run):
         digest.update(np.ascontiguousarray(array, dtype=float).tobytes())
     return digest.hexdigest()
 
