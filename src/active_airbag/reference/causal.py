@@ -253,24 +253,30 @@ class CausalReference:
 
 
 def compose_updates(pieces: list[tuple[float, ReferenceProfile]]) -> ReferenceProfile:
-    """Each design's reference (and plan) from its update time on (the first's also before it); the last's figures."""
-    first, last = pieces[0][1], pieces[-1][1]
-    t = last.time_s
-    accel = first.accel_mps2.copy()
-    plans = [p.plan for _, p in pieces]
-    phi = vent = None
-    if all(plan is not None for plan in plans):
-        phi, vent = plans[0].inflator_kg_per_s.copy(), plans[0].vent_area_m2.copy()  # type: ignore[union-attr]
-    for t_u, profile in pieces[1:]:
+    """Each design's reference (and plan) from its update time on (the first's also before it); the last's figures.
+
+    Plans are composed the same way where every design has one; otherwise the result carries none.
+    """
+    t = pieces[-1][1].time_s
+    accel = _held_from_updates(t, [(t_u, p.accel_mps2) for t_u, p in pieces])
+    plan, plans = None, [(t_u, p.plan) for t_u, p in pieces if p.plan is not None]
+    if len(plans) == len(pieces):
+        plan = dataclasses.replace(
+            plans[-1][1],
+            inflator_kg_per_s=_held_from_updates(t, [(t_u, q.inflator_kg_per_s) for t_u, q in plans]),
+            vent_area_m2=_held_from_updates(t, [(t_u, q.vent_area_m2) for t_u, q in plans]),
+            evaluations=sum(q.evaluations for _, q in plans),
+        )
+    return dataclasses.replace(pieces[-1][1], accel_mps2=accel, hic36=hic36(t, accel).value, plan=plan)
+
+
+def _held_from_updates(t: FloatArray, values: list[tuple[float, FloatArray]]) -> FloatArray:
+    """The first update's values, then each later update's from its time on."""
+    out = values[0][1].copy()
+    for t_u, v in values[1:]:
         later = t >= t_u - 1e-12
-        accel[later] = profile.accel_mps2[later]
-        if phi is not None and vent is not None and profile.plan is not None:
-            phi[later], vent[later] = profile.plan.inflator_kg_per_s[later], profile.plan.vent_area_m2[later]
-    plan = last.plan
-    if plan is not None and phi is not None and vent is not None:
-        spent = sum(p.evaluations for p in plans if p is not None)
-        plan = dataclasses.replace(plan, inflator_kg_per_s=phi, vent_area_m2=vent, evaluations=spent)
-    return dataclasses.replace(last, accel_mps2=accel, hic36=hic36(t, accel).value, plan=plan)
+        out[later] = v[later]
+    return out
 
 
 ReferenceSource = OracleReference | CausalReference
