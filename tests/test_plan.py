@@ -123,6 +123,9 @@ def test_causal_planned_control_gives_two_crashes_equal_to_50_ms_the_same_comman
             design_plant=CrashModel(design_scenario(str(scenario))),
         )
         runs[name] = run.loop.simulation
+        plan = run.loop.reference.plan
+        assert plan is not None and plan.planned_on.startswith("predicted at 25 ms")  # the last update before t_c
+        assert plan.evaluations < 2 * RUNS  # the 20 ms update, superseded before control starts, is not planned
     same, harder = runs["same"], runs["harder"]
     before, after = same.time_s < 0.050, same.time_s > 0.055
     np.testing.assert_array_equal(same.inflator_kg_per_s[before], harder.inflator_kg_per_s[before])

@@ -15,8 +15,9 @@ that schedule the loop's feedforward, a two-degree-of-freedom loop:
   loop's own semantics: control from t_c, every command through the
   actuators, strikes as constraints). Each update's plan holds from its
   time on, so the commands before an update never depend on samples after
-  it. With the oracle source the plan is made on the real crash: the bound
-  itself;
+  it; an update superseded before control starts is not planned (none of
+  its commands would be sent). With the oracle source the plan is made on
+  the real crash: the bound itself;
 * **the feedback**: the plan's run gives the head deceleration it expects;
   the strategy (:class:`~active_airbag.controllers.strategies.Planned`)
   sends the plan's commands plus the corrections of both controllers on
@@ -98,14 +99,18 @@ class PlannedReference:
     def reference(self, model: CrashModel, conventional: SimulationResult) -> ReferenceProfile:
         """The planned reference of the crash ``conventional`` recorded (its crash sensor, for a causal source)."""
         source = self.source
-        if isinstance(source, CausalReference):
-            pieces = []
-            for p in source.predictions(model, conventional.time_s, conventional.vehicle.accel_mps2):
-                words = f"predicted at {p.time_s * 1e3:.0f} ms: {p.pulse.impact_speed_mps * 3.6:.1f} km/h"
-                plateau = source.design_on(p.model, p.conventional)
-                pieces.append((p.time_s, self.plan_on(p.model, plateau, words)))
-            return compose_updates(pieces)
-        return self.plan_on(model, source.reference(model, conventional), "the crash itself")
+        if not isinstance(source, CausalReference):
+            return self.plan_on(model, source.reference(model, conventional), "the crash itself")
+        predictions = source.predictions(model, conventional.time_s, conventional.vehicle.accel_mps2)
+        plateaus = [source.design_on(p.model, p.conventional) for p in predictions]
+        start = plateaus[-1].control_start_s  # the composed reference's window starts where the last design's does
+        pieces = []
+        for i, (p, plateau) in enumerate(zip(predictions, plateaus, strict=True)):
+            if i + 1 < len(predictions) and predictions[i + 1].time_s <= start:
+                continue  # superseded before control starts: its commands would never be sent
+            words = f"predicted at {p.time_s * 1e3:.0f} ms: {p.pulse.impact_speed_mps * 3.6:.1f} km/h"
+            pieces.append((p.time_s, self.plan_on(p.model, plateau, words)))
+        return compose_updates(pieces)
 
     def options(self, start_s: float) -> BoundOptions:
         """The bound's search for a plan whose control starts at ``start_s`` [s]."""
