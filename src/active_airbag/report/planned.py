@@ -14,7 +14,8 @@ with ``ideal=False``), or the scenario's own finite ones:
   plateau reference.
 
 The controllers are designed on the crash with the same actuators
-(identified through them). The plans are kept on disk
+(identified through them). The two sets of actuators run on forked
+processes, one core each. The plans are kept on disk
 (:func:`~active_airbag._kept.kept`), so a second report loads them.
 """
 
@@ -30,6 +31,7 @@ from ..crash.actuators import ActuatorParams
 from ..crash.model import CrashModel
 from ..evaluation import strikes, summarize
 from ..loop.plan import PlannedReference
+from ..parallel import process_map
 from ..plant import SimulationResult
 from ..reference import CausalReference, OracleReference
 from ..workflow import control_crash
@@ -129,10 +131,11 @@ def planned_study(model: CrashModel) -> PlannedStudy:
     hic = summarize(conventional).hic36
     actuators = model.scenario.actuators
     finite = actuators if not actuators.ideal else ActuatorParams(ideal=False)
-    cases = []
-    for label, params in (("ideal", ActuatorParams()), ("finite", finite)):
-        crash = model if params == actuators else CrashModel(dataclasses.replace(model.scenario, actuators=params))
-        cases.append(_case(crash, label, hic))
+    crashes = [
+        (label, model if params == actuators else CrashModel(dataclasses.replace(model.scenario, actuators=params)))
+        for label, params in (("ideal", ActuatorParams()), ("finite", finite))
+    ]
+    cases = process_map(lambda item: _case(item[1], item[0], hic), crashes)  # one core each: searches and designs
     return PlannedStudy(conventional=conventional, cases=tuple(cases))
 
 
