@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import replace
 
+from ..crash.actuators import ActuatorParams
 from ..crash.parameters import SimulationSettings
 from ..crash.pulse import BarrierPulse
 from ..crash.scenario import Scenario
@@ -103,4 +104,29 @@ def frontal_barrier() -> Scenario:
             "duration and crush follow the impact speed"
         ),
         pulse=BarrierPulse(),
+    )
+
+
+@register
+def thesis_baseline_finite() -> Scenario:
+    """The baseline with a car's actuators: the finite defaults of :class:`ActuatorParams`."""
+    return replace(
+        thesis_baseline(),
+        name="thesis-baseline-finite",
+        description=(
+            "the thesis baseline with a car's actuators: a 100 Hz vent valve stroking 10x the original area in "
+            "10 ms after 0.5 ms dead time, an inflator stage with 1 ms lag, 4 kg/s and 30 g for the controlled phase"
+        ),
+        actuators=ActuatorParams(ideal=False),
+    )
+
+
+@register
+def frontal_barrier_finite() -> Scenario:
+    """The envelope studies' base with a car's actuators (the finite defaults)."""
+    return replace(
+        frontal_barrier(),
+        name="frontal-barrier-finite",
+        description="the frontal-barrier scenario with the finite default actuators of thesis-baseline-finite",
+        actuators=ActuatorParams(ideal=False),
     )

@@ -692,7 +692,7 @@ def _refuse_ranges_out_of_range(base: Scenario, ranges: dict[str, tuple[float, f
                 raise ScenarioError(f"[sample.ranges] {name} = [{low:g}, {high:g}]: {shown}")
 
 
-BUILTIN_STUDIES = ("envelope-v1", "envelope-control-v1", "envelope-estimated-v1")
+BUILTIN_STUDIES = ("envelope-v1", "envelope-control-v1", "envelope-estimated-v1", "envelope-planned-v1")
 """Study files shipped with the package (``airbag sweep envelope-v1``)."""
 
 
