@@ -182,6 +182,17 @@ def test_simulate_with_a_controller(capsys):
     assert not data["wheel_contact"]
 
 
+def test_a_bare_controller_option_runs_planned_control_with_its_plan_in_the_json(capsys):
+    """``simulate --controller``: the toolkit's best strategy, planned control, on the car's prediction."""
+    args = ["simulate", "--controller", "--reference", "causal", "--plan-evaluations", "300", "--json"]
+    assert main(args) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert (data["controller"], data["strategy"], data["reference"]) == ("planned", "Planned", "causal")
+    assert data["planned_on"] == "predicted at 25 ms: 56.2 km/h" and data["plan_evaluations"] >= 300
+    assert data["hic36"] < 0.5 * json.loads(_run_json(["simulate", "--json"], capsys))["hic36"]
+    assert not (data["wheel_contact"] or data["chest_strike"])
+
+
 def test_simulate_runs_a_dual_strategy_with_a_causal_reference(capsys):
     # tuned: the thesis's untuned vent gains destabilise the loop on the vent model at 40 ms (zeta 0.06)
     assert main(["simulate", "--controller", "output-switching", "--reference", "causal", "--json"]) == 0

@@ -501,7 +501,8 @@ def control_crash(
         profile = reference.reference(plant, baseline)
     else:
         raise ParameterError(
-            f"reference = {type(reference).__name__}: needs the embedded model (it predicts the crash with it), "
+            f"reference = {type(reference).__name__}: needs the embedded model (it predicts or plans the crash "
+            "with it), "
             f"not the plant {plant.info.name!r}"
         )
     single_name = "inflator" if isinstance(strategy, InflatorOnly) else "vent"
