@@ -165,6 +165,10 @@ CASES: dict[str, Case] = {
     ),
     "design-without-controller": Case(("simulate", "--design", "d.json"), "--design needs --controller"),
     "bound-evaluations-zero": Case(("bound", "--evaluations", "0"), "--evaluations: '0': must be an integer in"),
+    "plan-evaluations-without-planned": Case(
+        ("simulate", "--controller", "vent", "--plan-evaluations", "300"),
+        "--plan-evaluations needs --controller planned",
+    ),
     "plan-evaluations-few": Case(
         ("simulate", "--controller", "--plan-evaluations", "5"), "--plan-evaluations: '5': must be an integer in"
     ),

@@ -570,8 +570,9 @@ def test_a_planned_study_runs_its_plan_on_each_crash_and_refuses_a_short_search(
 def test_the_shipped_planned_study_sets_a_cars_actuators_against_both_strategies():
     """envelope-planned-v1: the envelope's 36 crashes on the finite default actuators, three strategies, causal."""
     from active_airbag.crash.actuators import ActuatorParams
+    from active_airbag.loop.plan import DEFAULT_PLAN_EVALUATIONS
 
     spec = load_study("envelope-planned-v1")
     assert spec.base is not None and spec.base.actuators == ActuatorParams(ideal=False)
     assert spec.strategies == ("conventional", "planned", "output_switching") and spec.references == ("causal",)
-    assert spec.run_count == 3 * 36 and spec.plan_evaluations == 1500
+    assert spec.run_count == 3 * 36 and spec.plan_evaluations == DEFAULT_PLAN_EVALUATIONS

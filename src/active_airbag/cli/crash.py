@@ -12,6 +12,7 @@ from ..crash.inputs import load_inputs_csv
 from ..crash.model import CrashModel
 from ..errors import InputFileError
 from ..evaluation import summarize
+from ..loop.plan import DEFAULT_PLAN_EVALUATIONS
 from ..scenarios import get_scenario, resolve_scenario, scenario_keys
 from ._common import (
     bandwidth_hz,
@@ -88,7 +89,7 @@ def _closed_loop(model: Plant, args: argparse.Namespace) -> tuple[ClosedLoopResu
     source: CausalReference | PlannedReference | None = CausalReference(design=design) if chosen == "causal" else None
     if args.controller == "planned":
         known = CausalReference(design=design) if chosen == "causal" else OracleReference(design=design)
-        source = PlannedReference(source=known, evaluations=args.plan_evaluations)
+        source = PlannedReference(source=known, evaluations=args.plan_evaluations or DEFAULT_PLAN_EVALUATIONS)
     run = control_crash(
         model,
         strategies[args.controller],
@@ -127,6 +128,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         raise InputFileError(
             f"--{'design' if args.design else 'bound'} needs --controller: it is about a controlled run"
         )
+    if args.plan_evaluations is not None and args.controller != "planned":
+        raise InputFileError("--plan-evaluations needs --controller planned: it sizes the plan's search")
     if args.bound and not isinstance(model, CrashModel):
         raise InputFileError("--bound needs the embedded model (it optimises through the scenario's actuators)")
     if not args.controller and (args.monitor or args.feedback != "head"):
@@ -269,8 +272,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     sim.add_argument(
         "--plan-evaluations",
         type=evaluations,
-        default=1500,
-        help="crash runs of each plan's search (--controller planned; default 1500)",
+        default=None,
+        help=f"crash runs of each plan's search (--controller planned; default {DEFAULT_PLAN_EVALUATIONS})",
     )
     sim.add_argument(
         "--reference",

@@ -53,9 +53,12 @@ if TYPE_CHECKING:
     from ..crash.model import CrashModel
     from ..plant import SimulationResult
 
-__all__ = ["PlannedReference"]
+__all__ = ["DEFAULT_PLAN_EVALUATIONS", "PlannedReference"]
 
 FloatArray = NDArray[np.float64]
+
+DEFAULT_PLAN_EVALUATIONS = 1500
+"""Crash runs of each plan's search by default (about 3-6 s on one core)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -80,7 +83,9 @@ class PlannedReference:
     """
 
     source: CausalReference | OracleReference = field(default_factory=CausalReference)
-    evaluations: int = bounded(1500, low=20, high=1_000_000, integer=True, doc="crash runs of a plan's search")
+    evaluations: int = bounded(
+        DEFAULT_PLAN_EVALUATIONS, low=20, high=1_000_000, integer=True, doc="crash runs of a plan's search"
+    )
     seed: int = bounded(0, low=0, high=2**31 - 2, integer=True, doc="seed of a plan's search")
     optimizer: str = "cma"
     knot_interval_s: float = bounded(0.005, low=0.001, high=0.05, doc="plan knot spacing [s]")

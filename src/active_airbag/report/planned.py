@@ -30,7 +30,7 @@ from ..controllers.strategies import OutputSwitching, Planned
 from ..crash.actuators import ActuatorParams
 from ..crash.model import CrashModel
 from ..evaluation import strikes, summarize
-from ..loop.plan import PlannedReference
+from ..loop.plan import DEFAULT_PLAN_EVALUATIONS, PlannedReference
 from ..parallel import process_map
 from ..plant import SimulationResult
 from ..reference import CausalReference, OracleReference
@@ -38,8 +38,8 @@ from ..workflow import control_crash
 
 __all__ = ["PlannedCase", "PlannedStudy", "planned_study", "plot_planned"]
 
-PLAN_EVALUATIONS = 1500
-"""Crash runs of each plan's search in the report (the CLI's default)."""
+PLAN_EVALUATIONS = DEFAULT_PLAN_EVALUATIONS
+"""Crash runs of each plan's search in the report (the default's)."""
 
 
 @dataclass(frozen=True, eq=False)

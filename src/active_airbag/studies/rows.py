@@ -22,12 +22,20 @@ from .columns import CONTROL_TYPES, FIGURE_COLUMNS, FIGURE_TYPES, KEY_COLUMNS, R
 from .spec import FMU_AXIS_PREFIX, RunPoint, StudySpec, apply_point
 
 __all__ = [
+    "plan_evaluations",
     "run_batch",
     "run_key",
     "run_key_of_point",
     "run_point",
     "schema",
 ]
+
+
+def plan_evaluations(spec: StudySpec) -> int:
+    """Crash runs of each plan's search in the study: its ``plan_evaluations``, or the planner's default."""
+    from ..loop.plan import DEFAULT_PLAN_EVALUATIONS  # the planner is imported only where a study plans
+
+    return spec.plan_evaluations or DEFAULT_PLAN_EVALUATIONS
 
 
 def run_key(spec: StudySpec, point: RunPoint, text: str | None) -> str:
@@ -58,7 +66,7 @@ def run_key(spec: StudySpec, point: RunPoint, text: str | None) -> str:
         if spec.bound_evaluations:  # the row then carries the crash's bound too
             basis += f"\nbound_evaluations={spec.bound_evaluations}"
         if point.strategy == "planned":
-            basis += f"\nplan_evaluations={spec.plan_evaluations}"
+            basis += f"\nplan_evaluations={plan_evaluations(spec)}"
     return hashlib.sha256(f"{basis}\nstrategy={point.strategy}".encode()).hexdigest()[:20]
 
 
@@ -140,7 +148,7 @@ def _run_scenario(spec: StudySpec, point: RunPoint, scenario: Any, row: dict[str
     design = ReferenceDesign(start_at_contact=spec.start_at_contact)
     known = CausalReference(design=design) if point.reference == "causal" else OracleReference(design=design)
     planned = point.strategy == "planned"
-    source = PlannedReference(source=known, evaluations=spec.plan_evaluations) if planned else known
+    source = PlannedReference(source=known, evaluations=plan_evaluations(spec)) if planned else known
     reference = source.reference(model, conventional)
     inflator, vent = spec.controllers
     loop = DualInputLoop(

@@ -233,9 +233,9 @@ class StudySpec:
     bound_evaluations : int
         Crash runs of each controlled crash's achievable bound (:mod:`active_airbag.loop.bound`;
         ``bound_hic36`` and ``controlled_to_bound`` in its rows); 0 for none.
-    plan_evaluations : int
+    plan_evaluations : int or None
         Crash runs of each plan's search for the ``planned`` strategy
-        (:class:`~active_airbag.loop.plan.PlannedReference`).
+        (:class:`~active_airbag.loop.plan.PlannedReference`); None for its default.
     """
 
     name: str
@@ -255,7 +255,7 @@ class StudySpec:
     controllers: tuple[Any, Any] | None = None
     start_at_contact: bool = True
     bound_evaluations: int = 0
-    plan_evaluations: int = 1500
+    plan_evaluations: int | None = None
 
     @property
     def controlled(self) -> bool:
@@ -499,9 +499,9 @@ def _bound_evaluations(value: Any) -> int:
     return value
 
 
-def _plan_evaluations(value: Any) -> int:
+def _plan_evaluations(value: Any) -> int | None:
     if value is None:
-        return 1500
+        return None
     if isinstance(value, bool) or not isinstance(value, int) or not 20 <= value <= 1_000_000:
         raise ScenarioError(f"study file: plan_evaluations = {value!r}: must be an integer in [20, 1000000]")
     return value
