@@ -12,7 +12,6 @@ from ..crash.inputs import load_inputs_csv
 from ..crash.model import CrashModel
 from ..errors import InputFileError
 from ..evaluation import summarize
-from ..loop.plan import DEFAULT_PLAN_EVALUATIONS
 from ..scenarios import get_scenario, resolve_scenario, scenario_keys
 from ._common import (
     bandwidth_hz,
@@ -55,7 +54,7 @@ def _closed_loop(model: Plant, args: argparse.Namespace) -> tuple[ClosedLoopResu
         Strategy,
         VentOnly,
     )
-    from ..loop.plan import PlannedReference
+    from ..loop.plan import DEFAULT_PLAN_EVALUATIONS, PlannedReference
     from ..reference import CausalReference, OracleReference, ReferenceDesign
     from ..scenarios import design_scenario
     from ..workflow import control_crash
@@ -273,7 +272,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--plan-evaluations",
         type=evaluations,
         default=None,
-        help=f"crash runs of each plan's search (--controller planned; default {DEFAULT_PLAN_EVALUATIONS})",
+        help="crash runs of each plan's search (--controller planned; the planner's default when omitted)",
     )
     sim.add_argument(
         "--reference",
