@@ -39,6 +39,7 @@ from active_airbag.evaluation import summarize
 from active_airbag.loop.dual import DualInputLoop
 from active_airbag.reference import design_reference
 from active_airbag.scenarios import get_scenario
+from active_airbag.studies import read_results
 from active_airbag.studies.spec import apply_point
 
 G = 9.81
@@ -340,6 +341,29 @@ def test_airbag_faults_runs_a_campaign_through_the_study_runner(tmp_path, capsys
     assert json.loads(capsys.readouterr().out) == cases
 
 
+def test_a_campaign_can_set_planned_control_against_the_conventional_airbag(tmp_path):
+    """``--strategy planned``: the same cases with planned control, without and with the monitor."""
+    from active_airbag.studies.faults import run_campaign
+
+    campaign = run_campaign(
+        tmp_path / "c",
+        kinds=["vent_stuck_closed"],
+        onsets_s=(0.037,),
+        corners=False,
+        workers=0,
+        strategy="planned",
+        plan_evaluations=60,
+    )
+    assert campaign.strategy == "planned" and len(campaign.cases) == 3 and campaign.false_alarms == ()
+    rows = read_results(tmp_path / "c" / "baseline").to_pylist()
+    assert {r["strategy"] for r in rows} == {"conventional", "planned", "planned_monitored"}
+    jammed = campaign.cases[0]  # the vent stuck closed at 37 ms: the monitor finds it and fires the emergency vent
+    assert jammed.detected and not math.isnan(jammed.t_emergency_vent_s)
+    assert campaign.to_json()["summary"]["strategy"] == "planned"
+    with pytest.raises(ParameterError, match="--strategy 'parallel': must be one of output_switching, planned"):
+        run_campaign(tmp_path / "d", strategy="parallel")
+
+
 def test_a_fault_needs_the_toolkits_loops():
     from active_airbag.plant import Measurement
 
@@ -363,7 +387,8 @@ def test_a_tripped_fault_free_monitor_is_reported_as_a_false_alarm():
     row = {"fault": "none", "strategy": "output_switching_monitored", "detected": True, "monitor_reason": "jump"}
     rows = [{**row, "t_detect_ms": 41.5}, {**row, "detected": False, "t_detect_ms": None}]
     rows.append({**row, "fault": "sensor_bias", "t_detect_ms": 37.0})  # a real fault found: not an alarm
-    assert _false_alarms(rows, corners=False) == ["baseline: jump at 41.5 ms"]
+    assert _false_alarms(rows, corners=False, strategy="output_switching") == ["baseline: jump at 41.5 ms"]
+    assert _false_alarms(rows, corners=False, strategy="planned") == []  # another strategy's monitor
 
 
 @pytest.mark.parametrize(

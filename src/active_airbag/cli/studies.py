@@ -69,6 +69,7 @@ def _cmd_faults(args: argparse.Namespace) -> int:
             scheduler=args.scheduler,
             resume=args.resume,
             progress=progress,
+            strategy=args.strategy.replace("-", "_"),
         )
         report = campaign.to_json()
         if args.out:
@@ -92,7 +93,8 @@ def _cmd_faults(args: argparse.Namespace) -> int:
     print(
         f"{summary['cases']} cases of {summary['kinds']} fault kinds: {summary['detected']} detected, "
         f"{summary['passing']} within {summary['hic_tolerance']:g}x the conventional HIC36 without a strike; "
-        f"false alarms: {len(summary['false_alarms'])}" + (f"; wrote {args.out}/faults.json" if args.out else "")
+        f"false alarms: {len(summary['false_alarms'])} ({summary['strategy'].replace('_', ' ')})"
+        + (f"; wrote {args.out}/faults.json" if args.out else "")
     )
     return 0
 
@@ -120,6 +122,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     fl.add_argument("--kind", action="append", help="a fault kind to run (repeatable; default: all twelve)")
     fl.add_argument("--onset-ms", type=onset_ms, action="append", help="a fault onset [ms] (repeatable; 37, 55)")
     fl.add_argument("--baseline-only", action="store_true", help="the thesis baseline only, not the envelope corners")
+    fl.add_argument(
+        "--strategy",
+        choices=("output-switching", "planned"),
+        default="output-switching",
+        help="the controlled strategy, without and with the monitor (default: output switching, the thesis's)",
+    )
     fl.add_argument("--out", help="folder for the campaign's studies (baseline/, corners/) and faults.json")
     fl.add_argument("--scheduler", help="address of a Dask scheduler (tcp://HOST:PORT); a local cluster by default")
     fl.add_argument("--workers", type=int, help="worker processes of the local cluster (one per core; 0: here)")

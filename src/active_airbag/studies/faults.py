@@ -2,9 +2,11 @@
 
 Each case is a scenario with one :class:`~active_airbag.crash.sensors.FaultParams`
 and three runs: the conventional airbag (which the faults of the active
-system do not touch), output switching on the head sensor without a monitor
-(``controlled``), and the same loop with the monitor and its fallbacks
-(``fallback``, :mod:`active_airbag.controllers.monitor`). The runs are two
+system do not touch), the campaign's controlled strategy on the head sensor
+without a monitor (``controlled``), and the same loop with the monitor and
+its fallbacks (``fallback``, :mod:`active_airbag.controllers.monitor`). The
+controlled strategy is output switching (the thesis's) or planned control
+(:data:`CAMPAIGN_STRATEGIES`). The runs are two
 studies (:mod:`.spec`) with a ``fault`` axis: one on the thesis baseline,
 one on the envelope's corners (the 5th female and the 95th male, seat
 forward and rear, 40 and 64 km/h, on the ``frontal-barrier`` scenario), so
@@ -34,6 +36,7 @@ from .spec import StudySpec, study_from_dict
 from .store import read_results
 
 __all__ = [
+    "CAMPAIGN_STRATEGIES",
     "CORNERS",
     "FAULT_MAGNITUDES",
     "HIC_TOLERANCE",
@@ -76,8 +79,15 @@ CORNERS = tuple(
 HIC_TOLERANCE = 1.05
 """A case passes at HIC36 <= this x the conventional airbag's (and no strike)."""
 
-_STRATEGIES = ["conventional", "output_switching", "output_switching_monitored"]
+CAMPAIGN_STRATEGIES = ("output_switching", "planned")
+"""The controlled strategies a campaign can set against the conventional airbag (study strategies)."""
+
 _BASELINE, _CORNER_BASE = "thesis-baseline", "frontal-barrier"
+
+
+def _check_strategy(strategy: str) -> None:
+    if strategy not in CAMPAIGN_STRATEGIES:
+        raise ParameterError(f"--strategy {strategy!r}: must be one of {', '.join(CAMPAIGN_STRATEGIES)}")
 
 
 def _fault_table(kind: str, magnitude: float, onset_s: float) -> dict[str, Any]:
@@ -91,6 +101,8 @@ def campaign_studies(
     corners: bool = True,
     magnitudes: Mapping[str, Sequence[float]] | None = None,
     corner_axes: Mapping[str, Sequence[Any]] | None = None,
+    strategy: str = "output_switching",
+    plan_evaluations: int | None = None,
 ) -> dict[str, StudySpec]:
     """The campaign's studies by folder name (``baseline``, and ``corners`` unless ``corners`` is False).
 
@@ -112,6 +124,10 @@ def campaign_studies(
         Magnitudes (SI) replacing some kinds' defaults.
     corner_axes : mapping of str to sequence, optional
         Axes replacing the corners' ``occupant``, ``seat`` and ``impact_speed_kmh``.
+    strategy : str
+        The controlled strategy (one of :data:`CAMPAIGN_STRATEGIES`), run without and with the monitor.
+    plan_evaluations : int, optional
+        Crash runs of each plan's search, for ``planned``; the planner's default when omitted.
 
     Returns
     -------
@@ -123,6 +139,7 @@ def campaign_studies(
     ParameterError
         An unknown kind or no onset.
     """
+    _check_strategy(strategy)
     chosen = list(FAULT_MAGNITUDES) if not kinds else list(kinds)
     for kind in [*chosen, *(magnitudes or {})]:
         if kind not in FAULT_MAGNITUDES:
@@ -132,7 +149,9 @@ def campaign_studies(
     table = {k: tuple((magnitudes or {}).get(k, FAULT_MAGNITUDES[k][0])) for k in chosen}
     faults = [{"kind": "none"}]  # the fault-free loop of every scenario: its monitor must not trip (false alarms)
     faults += [_fault_table(k, m, t) for k in chosen for m in table[k] for t in onsets_s]
-    common = {"strategies": _STRATEGIES, "reference": "causal"}
+    common: dict[str, Any] = {"strategies": ["conventional", strategy, f"{strategy}_monitored"], "reference": "causal"}
+    if plan_evaluations is not None:
+        common["plan_evaluations"] = plan_evaluations
     studies = {
         "baseline": {"name": "faults-baseline", "base": _BASELINE, **common, "axes": {"fault": faults}},
     }
@@ -256,10 +275,11 @@ def _json_target(folder: str | Path) -> Path:
 
 @dataclass(frozen=True)
 class FaultCampaign:
-    """Every case of a campaign, and its counts."""
+    """Every case of a campaign, its counts, and the controlled strategy it set against the conventional airbag."""
 
     cases: tuple[FaultCase, ...]
     false_alarms: tuple[str, ...]
+    strategy: str = "output_switching"
 
     @property
     def kinds(self) -> tuple[str, ...]:
@@ -286,6 +306,7 @@ class FaultCampaign:
         worst = max(self.cases, key=lambda c: c.hic36_fallback / c.hic36_conventional, default=None)
         return {
             "summary": {
+                "strategy": self.strategy,
                 "kinds": len(self.kinds),
                 "cases": len(self.cases),
                 "detected": sum(c.detected for c in self.cases),
@@ -315,16 +336,16 @@ def _label(row: dict[str, Any], corners: bool) -> str:
     return f"{row['occupant']} {row['seat']} {row['impact_speed_kmh']:g} km/h"
 
 
-def _false_alarms(rows: list[dict[str, Any]], corners: bool) -> list[str]:
+def _false_alarms(rows: list[dict[str, Any]], corners: bool, strategy: str) -> list[str]:
     """Where the fault-free monitored loop tripped."""
     return [
         f"{_label(r, corners)}: {r['monitor_reason']} at {r['t_detect_ms']:.1f} ms"
         for r in rows
-        if r["fault"] == "none" and r["strategy"] == "output_switching_monitored" and r["detected"]
+        if r["fault"] == "none" and r["strategy"] == f"{strategy}_monitored" and r["detected"]
     ]
 
 
-def _cases(rows: list[dict[str, Any]], corners: bool) -> list[FaultCase]:
+def _cases(rows: list[dict[str, Any]], corners: bool, strategy: str) -> list[FaultCase]:
     bad = [r for r in rows if r["status"] != "ok"]
     if bad:
         raise ParameterError(f"fault campaign: {len(bad)} run(s) failed, the first: {bad[0]['error']}")
@@ -339,9 +360,10 @@ def _cases(rows: list[dict[str, Any]], corners: bool) -> list[FaultCase]:
         groups.setdefault(key, {})[r["strategy"]] = r
     out = []
     for (label, kind, magnitude, onset_ms), runs in groups.items():
-        if "output_switching" not in runs or "output_switching_monitored" not in runs or label not in conventional:
+        monitored = f"{strategy}_monitored"
+        if strategy not in runs or monitored not in runs or label not in conventional:
             continue
-        conv, ctrl, mon = conventional[label], runs["output_switching"], runs["output_switching_monitored"]
+        conv, ctrl, mon = conventional[label], runs[strategy], runs[monitored]
         out.append(
             FaultCase(
                 scenario=label,
@@ -381,6 +403,8 @@ def run_campaign(
     scheduler: str | None = None,
     resume: bool = False,
     progress: Callable[[str], Callable[..., None] | None] | None = None,
+    strategy: str = "output_switching",
+    plan_evaluations: int | None = None,
 ) -> FaultCampaign:
     """Run the campaign into ``folder`` (``baseline/``, ``corners/``: study folders); its cases.
 
@@ -414,6 +438,8 @@ def run_campaign(
         Skip the runs already in the folders (an interrupted campaign).
     progress : callable(study name) -> progress callback, optional
         Each study's progress callback.
+    strategy, plan_evaluations
+        As in :func:`campaign_studies`.
 
     Returns
     -------
@@ -421,6 +447,7 @@ def run_campaign(
         Every fault case (conventional, unmonitored and monitored HIC36,
         detection, fallback, strikes) and the false alarms.
     """
+    _check_strategy(strategy)
     root = Path(folder)
     if root.is_symlink():
         raise InputFileError(f"--out {str(folder)!r} is a symbolic link; nothing is written through links")
@@ -431,7 +458,15 @@ def run_campaign(
         if foreign:
             raise InputFileError(f"--out {str(folder)!r} holds files that are not a fault campaign's ({foreign[0]})")
         _json_target(folder)  # refused before any run, not after
-    studies = campaign_studies(kinds, onsets_s, corners=corners, magnitudes=magnitudes, corner_axes=corner_axes)
+    studies = campaign_studies(
+        kinds,
+        onsets_s,
+        corners=corners,
+        magnitudes=magnitudes,
+        corner_axes=corner_axes,
+        strategy=strategy,
+        plan_evaluations=plan_evaluations,
+    )
     cases: list[FaultCase] = []
     alarms: list[str] = []
     for name, spec in studies.items():
@@ -446,6 +481,6 @@ def run_campaign(
         if outcome.interrupted:
             raise KeyboardInterrupt
         rows = read_results(root / name).to_pylist()
-        cases += _cases(rows, name == "corners")
-        alarms += _false_alarms(rows, name == "corners")
-    return FaultCampaign(cases=tuple(cases), false_alarms=tuple(alarms))
+        cases += _cases(rows, name == "corners", strategy)
+        alarms += _false_alarms(rows, name == "corners", strategy)
+    return FaultCampaign(cases=tuple(cases), false_alarms=tuple(alarms), strategy=strategy)

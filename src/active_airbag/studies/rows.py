@@ -65,7 +65,7 @@ def run_key(spec: StudySpec, point: RunPoint, text: str | None) -> str:
         )
         if spec.bound_evaluations:  # the row then carries the crash's bound too
             basis += f"\nbound_evaluations={spec.bound_evaluations}"
-        if point.strategy == "planned":
+        if point.strategy.startswith("planned"):
             basis += f"\nplan_evaluations={plan_evaluations(spec)}"
     return hashlib.sha256(f"{basis}\nstrategy={point.strategy}".encode()).hexdigest()[:20]
 
@@ -147,7 +147,7 @@ def _run_scenario(spec: StudySpec, point: RunPoint, scenario: Any, row: dict[str
         raise ParameterError("a controlled strategy needs the study's controllers (studies.spec.with_controllers)")
     design = ReferenceDesign(start_at_contact=spec.start_at_contact)
     known = CausalReference(design=design) if point.reference == "causal" else OracleReference(design=design)
-    planned = point.strategy == "planned"
+    planned = point.strategy.startswith("planned")
     source = PlannedReference(source=known, evaluations=plan_evaluations(spec)) if planned else known
     reference = source.reference(model, conventional)
     inflator, vent = spec.controllers
@@ -159,7 +159,7 @@ def _run_scenario(spec: StudySpec, point: RunPoint, scenario: Any, row: dict[str
         model.info.vent_reference_m2,
         actuators=scenario.actuators,
         feedback="estimated" if point.strategy == "output_switching_estimated" else "head",
-        monitor=MonitorParams() if point.strategy == "output_switching_monitored" else None,
+        monitor=MonitorParams() if point.strategy.endswith("_monitored") else None,
     )
     run = ClosedLoopResult.from_run(loop.run_on(model), reference, loop)
     row["conventional_hic36"] = summarize(conventional).hic36

@@ -102,12 +102,13 @@ STRATEGIES = (
     "output_switching_estimated",
     "output_switching_monitored",
     "planned",
+    "planned_monitored",
 )
 """Strategies a study can run: the conventional airbag; output switching of both inputs (thesis chapter 4) on
 the head sensor, on the head's acceleration estimated from the car's signals (:mod:`active_airbag.estimation`),
 and on the head sensor with the monitor and its fallback (:mod:`active_airbag.controllers.monitor`); planned
 control, the best schedule for the crash its reference knows, corrected by both controllers
-(:mod:`active_airbag.loop.plan`)."""
+(:mod:`active_airbag.loop.plan`), without and with the monitor."""
 
 REFERENCES = ("causal", "oracle")
 """Where a controlled strategy's reference comes from (:mod:`active_airbag.reference.causal`)."""
