@@ -165,6 +165,7 @@ CASES: dict[str, Case] = {
     ),
     "design-without-controller": Case(("simulate", "--design", "d.json"), "--design needs --controller"),
     "bound-evaluations-zero": Case(("bound", "--evaluations", "0"), "--evaluations: '0': must be an integer in"),
+    "faults-unknown-strategy": Case(("faults", "--strategy", "parallel"), "--strategy: invalid choice: 'parallel'"),
     "plan-evaluations-without-planned": Case(
         ("simulate", "--controller", "vent", "--plan-evaluations", "300"),
         "--plan-evaluations needs --controller planned",

@@ -123,14 +123,30 @@ def test_causal_planned_control_gives_two_crashes_equal_to_50_ms_the_same_comman
             design_plant=CrashModel(design_scenario(str(scenario))),
         )
         runs[name] = run.loop.simulation
-        plan = run.loop.reference.plan
-        assert plan is not None and plan.planned_on.startswith("predicted at 25 ms")  # the last update before t_c
-        assert plan.evaluations < 2 * RUNS  # the 20 ms update, superseded before control starts, is not planned
     same, harder = runs["same"], runs["harder"]
     before, after = same.time_s < 0.050, same.time_s > 0.055
     np.testing.assert_array_equal(same.inflator_kg_per_s[before], harder.inflator_kg_per_s[before])
     np.testing.assert_array_equal(same.vent_area_m2[before], harder.vent_area_m2[before])
     assert np.any(same.vent_area_m2[after] != harder.vent_area_m2[after])  # the feedback sees the crashes part
+
+
+def test_only_the_updates_whose_commands_can_be_sent_are_planned():
+    """On the thesis's pulse the estimate changes at 20 and 25 ms, both before control starts: only the last
+    prediction is planned, and the loop's plan is that plan."""
+    model = CrashModel(get_scenario("thesis-baseline-v1"))
+    conventional = model.simulate()
+    source = CausalReference()
+    predictions = source.predictions(model, conventional.time_s, conventional.vehicle.accel_mps2)
+    assert len(predictions) >= 2 and predictions[-1].time_s <= source.design.control_start_s
+    planner = PlannedReference(source=source, evaluations=RUNS)
+    last = predictions[-1]
+    alone = planner.plan_on(last.model, source.design_on(last.model, last.conventional), "the last prediction")
+    plan = planner.reference(model, conventional).plan
+    assert plan is not None and alone.plan is not None
+    assert plan.planned_on == f"predicted at {last.time_s * 1e3:.0f} ms: {last.pulse.impact_speed_mps * 3.6:.1f} km/h"
+    assert plan.evaluations == alone.plan.evaluations  # one search: the superseded updates cost none
+    window = plan.time_s >= alone.control_start_s
+    np.testing.assert_array_equal(plan.vent_area_m2[window], alone.plan.vent_area_m2[window])
 
 
 def test_a_planned_reference_refuses_an_unknown_optimizer_and_a_search_out_of_range():

@@ -85,9 +85,10 @@ def _closed_loop(model: Plant, args: argparse.Namespace) -> tuple[ClosedLoopResu
         "planned": Planned(),
     }
     design = ReferenceDesign(scale=args.reference_scale)
-    source: CausalReference | PlannedReference | None = CausalReference(design=design) if chosen == "causal" else None
+    causal = CausalReference(design=design) if chosen == "causal" else None
+    source: CausalReference | PlannedReference | None = causal
     if args.controller == "planned":
-        known = CausalReference(design=design) if chosen == "causal" else OracleReference(design=design)
+        known = causal or OracleReference(design=design)
         source = PlannedReference(source=known, evaluations=args.plan_evaluations or DEFAULT_PLAN_EVALUATIONS)
     run = control_crash(
         model,

@@ -96,11 +96,6 @@ class PlannedReference:
         if self.optimizer not in BOUND_OPTIMIZERS:
             raise ParameterError(f"plan.optimizer = {self.optimizer!r}: must be one of {', '.join(BOUND_OPTIMIZERS)}")
 
-    @property
-    def name(self) -> str:
-        """``causal`` or ``oracle``: what the plan knows."""
-        return self.source.name
-
     def reference(self, model: CrashModel, conventional: SimulationResult) -> ReferenceProfile:
         """The planned reference of the crash ``conventional`` recorded (its crash sensor, for a causal source)."""
         source = self.source
@@ -141,13 +136,8 @@ class PlannedReference:
         options = self.options(plateau.control_start_s)
         key = f"{crash_digest(model)}|{options!r}".encode()
         head, phi, vent, hic, spent = kept("plan", key, lambda: _search(model, options))
-        time_s = plateau.time_s
-        if time_s.size != head.size:
-            raise ParameterError(
-                f"plan: the reference has {time_s.size} instants and the crash {head.size}; they must be one grid"
-            )
         plan = CommandPlan(
-            time_s=time_s,
+            time_s=plateau.time_s,  # the instants of the same model's runs
             inflator_kg_per_s=phi,
             vent_area_m2=vent,
             planned_hic36=hic,

@@ -9,8 +9,9 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from ..constants import GRAVITY_MPS2
+from ..loop.plan import DEFAULT_PLAN_EVALUATIONS
 from ..loop.requirements import ActuatorRequirements
-from .planned import PLAN_EVALUATIONS, PlannedStudy
+from .planned import PlannedStudy
 from .results import THESIS, THESIS_HIC36, EstimatedFeedback, Reproduction
 
 __all__ = ["render_report"]
@@ -123,7 +124,7 @@ def _planned_section(study: PlannedStudy | None, figs: Mapping[str, Path]) -> li
         "control sends the same kind of schedule ahead, made on the crash the car predicts from its crash "
         "sensor's first milliseconds, and both controllers correct it on the error to the deceleration the "
         "plan expects (causal). Output switching tracks the causal plateau reference. The controllers are "
-        f"designed through the same actuators; each plan's search has {PLAN_EVALUATIONS} crash runs "
+        f"designed through the same actuators; each plan's search has {DEFAULT_PLAN_EVALUATIONS} crash runs "
         "(<code>airbag bound</code> and <code>airbag simulate --controller planned</code> run the same on any "
         "scenario).</p>",
         _table(

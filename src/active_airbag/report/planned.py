@@ -29,7 +29,7 @@ from ..constants import GRAVITY_MPS2
 from ..controllers.strategies import OutputSwitching, Planned
 from ..crash.actuators import ActuatorParams
 from ..crash.model import CrashModel
-from ..evaluation import strikes, summarize
+from ..evaluation import summarize
 from ..loop.plan import DEFAULT_PLAN_EVALUATIONS, PlannedReference
 from ..parallel import process_map
 from ..plant import SimulationResult
@@ -37,9 +37,6 @@ from ..reference import CausalReference, OracleReference
 from ..workflow import control_crash
 
 __all__ = ["PlannedCase", "PlannedStudy", "planned_study", "plot_planned"]
-
-PLAN_EVALUATIONS = DEFAULT_PLAN_EVALUATIONS
-"""Crash runs of each plan's search in the report (the default's)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -54,8 +51,7 @@ class PlannedCase:
         HIC36 of the conventional airbag, of the bound (the oracle plan), of causal planned control and of
         causal output switching [-].
     planned_strike, output_switching_strike : bool
-        Whether the run has a strike of the face on the rim or of the chest on the hub
-        (:func:`~active_airbag.evaluation.strikes`).
+        Whether the run has a strike of the face on the rim or of the chest on the hub (its summary's).
     bound, planned, output_switching : SimulationResult
         The runs.
     """
@@ -83,7 +79,7 @@ class PlannedCase:
             "planned_strike": self.planned_strike,
             "output_switching_hic36": self.output_switching_hic36,
             "output_switching_strike": self.output_switching_strike,
-            "plan_evaluations": PLAN_EVALUATIONS,
+            "plan_evaluations": DEFAULT_PLAN_EVALUATIONS,
         }
 
 
@@ -99,17 +95,9 @@ class PlannedStudy:
         return [c.to_json() for c in self.cases]
 
 
-def _struck(result: SimulationResult) -> bool:
-    return any(s is not None for s in strikes(result).values())
-
-
 def _case(model: CrashModel, label: str, conventional_hic36: float) -> PlannedCase:
-    bound = control_crash(
-        model, Planned(), reference=PlannedReference(source=OracleReference(), evaluations=PLAN_EVALUATIONS)
-    ).loop
-    planned = control_crash(
-        model, Planned(), reference=PlannedReference(source=CausalReference(), evaluations=PLAN_EVALUATIONS)
-    ).loop
+    bound = control_crash(model, Planned(), reference=PlannedReference(source=OracleReference())).loop
+    planned = control_crash(model, Planned(), reference=PlannedReference(source=CausalReference())).loop
     switching = control_crash(model, OutputSwitching(2.0 * GRAVITY_MPS2), reference=CausalReference()).loop
     return PlannedCase(
         actuators=label,
@@ -117,8 +105,8 @@ def _case(model: CrashModel, label: str, conventional_hic36: float) -> PlannedCa
         bound_hic36=bound.summary.hic36,
         planned_hic36=planned.summary.hic36,
         output_switching_hic36=switching.summary.hic36,
-        planned_strike=_struck(planned.simulation),
-        output_switching_strike=_struck(switching.simulation),
+        planned_strike=planned.summary.wheel_contact or planned.summary.chest_strike,
+        output_switching_strike=switching.summary.wheel_contact or switching.summary.chest_strike,
         bound=bound.simulation,
         planned=planned.simulation,
         output_switching=switching.simulation,
