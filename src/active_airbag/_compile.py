@@ -181,6 +181,11 @@ def compiled(*, nogil: bool = False, inline: bool = False) -> Callable[[F], F]:
 
     Notes
     -----
+    Floating-point division follows IEEE 754 (numba's ``error_model="numpy"``): x / 0 is an infinity
+    or NaN, not an exception, as in the :mod:`active_airbag._lanes` blocks, whose lanes cannot raise
+    one by one; the runs check their states for NaN and range (a diverged run stops with the time and
+    the state).
+
     Numba fixes a function's cache folder when the function is decorated,
     from ``numba.config.CACHE_DIR``. Where the user did not set it, it is set
     to the toolkit's folder for the decoration only and restored after, so
@@ -193,7 +198,8 @@ def compiled(*, nogil: bool = False, inline: bool = False) -> Callable[[F], F]:
             _prune_once()
             config.CACHE_DIR = str(cache_dir())
         try:
-            return cast(F, njit(cache=True, nogil=nogil, inline="always" if inline else "never")(fn))
+            jit = njit(cache=True, nogil=nogil, inline="always" if inline else "never", error_model="numpy")
+            return cast(F, jit(fn))
         finally:
             if not user_set:
                 config.CACHE_DIR = ""

@@ -112,6 +112,13 @@ def _crash() -> None:
     dynamics.derivatives(0.0, initial_state(model.scenario), 0.0, 0.0, model.params, *model.pulse_table)
 
 
+def _crash_blocks() -> None:
+    """The open-loop crash in blocks of crashes, one per SIMD lane (studies, the achievable bound)."""
+    from .crash import simulate_many
+
+    simulate_many([_model()] * 3, end_time_s=0.002)
+
+
 def _stepped_loop() -> None:
     """The loop's period stepped from Python (external plants, user controllers) and one controller's step."""
     from .controllers import LoopShapingController
@@ -134,6 +141,7 @@ def _rating() -> None:
 COMPILE_JOBS: tuple[tuple[str, Callable[[], None]], ...] = (
     ("closed loop", _closed_loop),
     ("crash and injury", _crash),
+    ("crash blocks", _crash_blocks),
     ("stepped loop", _stepped_loop),
     ("crash-test rating", _rating),
 )
@@ -142,6 +150,7 @@ COMPILE_JOBS: tuple[tuple[str, Callable[[], None]], ...] = (
 _WITNESS = {
     "closed loop": ("active_airbag.loop.compiled", "_run"),
     "crash and injury": ("active_airbag.crash.dynamics", "run_open_loop"),
+    "crash blocks": ("active_airbag.crash.dynamics", "run_open_loop_block"),
     "stepped loop": ("active_airbag.loop.period", "loop_period"),
     "crash-test rating": ("active_airbag.crashtest.rating", "_dtw_path"),
 }

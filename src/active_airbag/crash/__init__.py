@@ -1,6 +1,7 @@
 """The embedded crash model: vehicle pulse, belted occupant, airbag, wheel."""
 
 from ..plant import Controller, Measurement, SimulationResult
+from .batch import simulate_many
 from .inputs import InputSchedule, load_inputs_csv, original_inputs
 from .layout import Output, Param, State
 from .model import CrashModel, EmbeddedRun, initial_state, pack_parameters
@@ -43,5 +44,6 @@ __all__ = [
     "load_pulse_csv",
     "original_inputs",
     "pack_parameters",
+    "simulate_many",
     "vehicle_motion",
 ]

@@ -31,6 +31,7 @@ import math
 import numpy as np
 
 from .._compile import compiled
+from .._lanes import get, put, vcos, vmax, vmin, vsin, vsqrt, vtanh, where
 from .gas import gas_derivatives, signed_flux
 from .layout import Output, Param, State
 
@@ -215,7 +216,7 @@ def spheroid_volume(depth: float, radius: float, half_depth: float) -> float:
     float
         V(u) [m^3].
     """
-    u = min(max(depth, 0.0), 2.0 * half_depth)
+    u = vmin(vmax(depth, 0.0), 2.0 * half_depth)
     return math.pi * radius * radius / (half_depth * half_depth) * (half_depth * u * u - u * u * u / 3.0)
 
 
@@ -233,7 +234,7 @@ def spheroid_section(depth: float, radius: float, half_depth: float) -> float:
     float
         dV/du at u [m^2].
     """
-    u = min(max(depth, 0.0), 2.0 * half_depth)
+    u = vmin(vmax(depth, 0.0), 2.0 * half_depth)
     return math.pi * radius * radius / (half_depth * half_depth) * (2.0 * half_depth * u - u * u)
 
 
@@ -259,9 +260,10 @@ def envelope_volume(front: float, radius: float, half_depth: float, depth: float
     float
         V_env(e) [m^3].
     """
-    if front <= depth:
-        return spheroid_volume(front, radius, half_depth)
-    return spheroid_volume(depth, radius, half_depth) + spheroid_section(depth, radius, half_depth) * (front - depth)
+    stretched = spheroid_volume(depth, radius, half_depth) + spheroid_section(depth, radius, half_depth) * (
+        front - depth
+    )
+    return where(front <= depth, spheroid_volume(front, radius, half_depth), stretched)
 
 
 @compiled()
@@ -278,7 +280,7 @@ def envelope_section(front: float, radius: float, half_depth: float, depth: floa
     float
         dV_env/de [m^2]: the spheroid's section at min(e, D).
     """
-    return spheroid_section(min(front, depth), radius, half_depth)
+    return spheroid_section(vmin(front, depth), radius, half_depth)
 
 
 @compiled()
@@ -304,12 +306,8 @@ def zone_area(intrusion: float, area: float, saturation: float) -> float:
     float
         A(delta) [m^2].
     """
-    if intrusion <= 0.0:
-        return 0.0
-    if intrusion >= saturation:
-        return area
     r = intrusion / saturation
-    return area * (2.0 * r - r * r)
+    return where(intrusion <= 0.0, 0.0, where(intrusion >= saturation, area, area * (2.0 * r - r * r)))
 
 
 @compiled()
@@ -327,11 +325,10 @@ def zone_volume(intrusion: float, area: float, saturation: float) -> float:
         V_zone(delta) [m^3]: A (delta^2 / delta_sat - delta^3 / (3 delta_sat^2)),
         then A (2/3 delta_sat + delta - delta_sat) beyond delta_sat.
     """
-    if intrusion <= 0.0:
-        return 0.0
-    if intrusion >= saturation:
-        return area * (2.0 / 3.0 * saturation + (intrusion - saturation))
-    return area * (intrusion * intrusion / saturation - intrusion**3 / (3.0 * saturation * saturation))
+    beyond = area * (2.0 / 3.0 * saturation + (intrusion - saturation))
+    cube = intrusion * intrusion * intrusion
+    within = area * (intrusion * intrusion / saturation - cube / (3.0 * saturation * saturation))
+    return where(intrusion <= 0.0, 0.0, where(intrusion >= saturation, beyond, within))
 
 
 RESIDUAL_VOLUME_M3 = 1.0e-4
@@ -364,11 +361,10 @@ def squeezed_volume(free: float) -> tuple[float, float]:
         The gas volume [m^3] and dV/d(free) in [0, 1] [-].
     """
     vr = RESIDUAL_VOLUME_M3
-    if free >= 2.0 * vr:
-        return free, 1.0
-    if free > 0.0:
-        return vr + free * free / (4.0 * vr), free / (2.0 * vr)
-    return vr, 0.0
+    full = free >= 2.0 * vr
+    some = free > 0.0
+    volume = where(full, free, where(some, vr + free * free / (4.0 * vr), vr))
+    return volume, where(full, 1.0, where(some, free / (2.0 * vr), 0.0))
 
 
 @compiled()
@@ -378,11 +374,10 @@ def _pulse_accel(t: float, grid: np.ndarray, pulse_a: np.ndarray) -> float:
     ``grid`` = (t_first, dt) of ``pulse_a``; zero outside the table.
     """
     u = (t - grid[0]) / grid[1]
-    if u <= 0.0 or u >= pulse_a.shape[0] - 1:
-        return 0.0
-    i = int(u)
+    inside = u > 0.0 and u < pulse_a.shape[0] - 1
+    i = int(u) if inside else 0
     f = u - i
-    return pulse_a[i] + f * (pulse_a[i + 1] - pulse_a[i])
+    return where(inside, get(pulse_a, i) + f * (get(pulse_a, i + 1) - get(pulse_a, i)), 0.0)
 
 
 CONTACT_TOE_M = 5.0e-3
@@ -392,15 +387,10 @@ CONTACT_TOE_M = 5.0e-3
 @compiled()
 def _toe_contact(stiffness: float, penetration: float, damping: float, rate: float, toe: float) -> float:
     """One-sided force with a toe region of length ``toe`` (see :func:`_one_sided`)."""
-    if penetration <= 0.0:
-        return 0.0
-    if penetration < toe:
-        ramp = penetration / toe
-        elastic = 0.5 * stiffness * penetration * ramp
-    else:
-        ramp = 1.0
-        elastic = stiffness * (penetration - 0.5 * toe)
-    return max(0.0, elastic + damping * rate * ramp)
+    in_toe = penetration < toe
+    ramp = where(in_toe, penetration / toe, 1.0)
+    elastic = where(in_toe, 0.5 * stiffness * penetration * ramp, stiffness * (penetration - 0.5 * toe))
+    return where(penetration <= 0.0, 0.0, vmax(0.0, elastic + damping * rate * ramp))
 
 
 @compiled()
@@ -441,7 +431,7 @@ def _hub_through_thorax(
     bottomed = travel * k_thorax / k_series  # the overlap at which the sternum has used its travel
     force = _one_sided(k_series, overlap, c_hub, rate)
     force += _one_sided(k_hub - k_series, overlap - bottomed, 0.0, rate)
-    deflection = min(min(_one_sided(k_series, overlap, 0.0, 0.0), force) / k_thorax, travel)  # what it carries
+    deflection = vmin(vmin(_one_sided(k_series, overlap, 0.0, 0.0), force) / k_thorax, travel)  # what it carries
     return force, deflection
 
 
@@ -480,13 +470,13 @@ def evaluate(
     y : ndarray, shape (len(Output),)
         Output: measured outputs.
     """
-    xp, tt, th = x[_XP], x[_TT], x[_TH]
-    vp, wt, wh = x[_VP], x[_WT], x[_WH]
-    st, ct, sh, ch = math.sin(tt), math.cos(tt), math.sin(th), math.cos(th)
-    a, b, c, rf = p[LA], p[LB], p[LC], p[RF]
-    mp, mt, mh = p[MP], p[MT], p[MH]
+    xp, tt, th = get(x, _XP), get(x, _TT), get(x, _TH)
+    vp, wt, wh = get(x, _VP), get(x, _WT), get(x, _WH)
+    st, ct, sh, ch = vsin(tt), vcos(tt), vsin(th), vcos(th)
+    a, b, c, rf = get(p, LA), get(p, LB), get(p, LC), get(p, RF)
+    mp, mt, mh = get(p, MP), get(p, MT), get(p, MH)
     av = _pulse_accel(t, pulse_grid, pulse_a)
-    g = p[G]
+    g = get(p, G)
 
     # --- generalised forces: inertial (d'Alembert) and gravity at the CGs
     q1 = -(mp + mt + mh) * av
@@ -494,56 +484,54 @@ def evaluate(
     q3 = -mh * c * (av * ch - g * sh)
 
     # --- joints: lumbar (hip), seat back, neck
-    q2 += -p[KL] * (tt - p[TT0]) - p[CL] * wt
-    if tt < p[SBA]:
-        q2 += p[KSB] * (p[SBA] - tt)
-    rel = th - tt - (p[TH0] - p[TT0])
-    neck = -p[KN] * rel - p[CN] * (wh - wt) + p[NPRE]
-    if rel > p[NSTOP]:
-        neck -= p[KSTOP] * (rel - p[NSTOP])
-    elif rel < -p[NSTOP]:
-        neck -= p[KSTOP] * (rel + p[NSTOP])
+    q2 += -get(p, KL) * (tt - get(p, TT0)) - get(p, CL) * wt
+    seat_back = get(p, SBA)
+    q2 += where(tt < seat_back, get(p, KSB) * (seat_back - tt), 0.0)
+    rel = th - tt - (get(p, TH0) - get(p, TT0))
+    neck = -get(p, KN) * rel - get(p, CN) * (wh - wt) + get(p, NPRE)
+    free_neck, k_stop = get(p, NSTOP), get(p, KSTOP)
+    neck -= where(rel > free_neck, k_stop * (rel - free_neck), where(rel < -free_neck, k_stop * (rel + free_neck), 0.0))
     q3 += neck
     q2 -= neck
 
     # --- seat friction, knee bolster, legs braced on the toe pan
-    q1 += -p[FSEAT] * math.tanh(vp / 0.05)
-    knee = _one_sided(p[KK], xp - p[KGAP], p[CK], vp)
+    q1 += -get(p, FSEAT) * vtanh(vp / 0.05)
+    knee = _one_sided(get(p, KK), xp - get(p, KGAP), get(p, CK), vp)
     q1 -= knee
-    if xp > 0.0:
-        q1 -= p[KF] * xp
-    q1 -= _one_sided(p[KRA], xp, p[CRA], vp)  # seat cushion ramp
-    q1 += _one_sided(p[KSP], -xp, p[CK], -vp)  # seat back behind the pelvis
+    q1 -= where(xp > 0.0, get(p, KF) * xp, 0.0)
+    q1 -= _one_sided(get(p, KRA), xp, get(p, CRA), vp)  # seat cushion ramp
+    q1 += _one_sided(get(p, KSP), -xp, get(p, CK), -vp)  # seat back behind the pelvis
 
     # --- shoulder belt: D-ring -> chest point -> buckle
-    lch, nch = p[LCH], p[NCH]
+    lch, nch = get(p, LCH), get(p, NCH)
     cx = xp + lch * st + nch * ct
     cz = lch * ct - nch * st
     jx_t = lch * ct - nch * st  # d(cx)/d(theta_t)
     jz_t = -lch * st - nch * ct
-    ddx, ddz = p[DX] - cx, p[DZ] - cz
-    bbx, bbz = p[BX] - cx, p[BZ] - cz
-    ld = math.sqrt(ddx * ddx + ddz * ddz)
-    lb = math.sqrt(bbx * bbx + bbz * bbz)
+    ddx, ddz = get(p, DX) - cx, get(p, DZ) - cz
+    bbx, bbz = get(p, BX) - cx, get(p, BZ) - cz
+    ld = vsqrt(ddx * ddx + ddz * ddz)
+    lb = vsqrt(bbx * bbx + bbz * bbz)
     ux = ddx / ld + bbx / lb
     uz = ddz / ld + bbz / lb
     chest_vx = vp + jx_t * wt
     chest_vz = jz_t * wt
     length_rate = -(ux * chest_vx + uz * chest_vz)
-    stretch = ld + lb - (p[LS0] - x[_PULL] + x[_PAY])
-    belt = _one_sided(p[KS], stretch, p[CS], length_rate)
+    pulled, paid = get(x, _PULL), get(x, _PAY)
+    stretch = ld + lb - (get(p, LS0) - pulled + paid)
+    belt = _one_sided(get(p, KS), stretch, get(p, CS), length_rate)
     q1 += belt * ux
     q2 += belt * (ux * jx_t + uz * jz_t)
-    payout_rate = max(0.0, belt - p[FLL]) / p[CLL]
-    pull_rate = 0.0
-    if p[TPT] <= t < p[TPT] + p[TPTD] and x[_PULL] < p[LPT]:
-        pull_rate = p[VPT] * min(1.0, max(0.0, (p[FPT] - belt) / (0.1 * p[FPT])))
+    payout_rate = vmax(0.0, belt - get(p, FLL)) / get(p, CLL)
+    fire, stall = get(p, TPT), get(p, FPT)
+    pulling = (fire <= t) & (t < fire + get(p, TPTD)) & (pulled < get(p, LPT))
+    pull_rate = where(pulling, get(p, VPT) * vmin(1.0, vmax(0.0, (stall - belt) / (0.1 * stall))), 0.0)
 
     # --- lap belt: pelvis front -> anchor
-    lx = p[AX] - (xp + p[PF])
-    lz = p[AZ]
-    ll = math.sqrt(lx * lx + lz * lz)
-    lap = _one_sided(p[KLAP], ll - p[LL0], p[CLAP], lx / ll * (-vp))
+    lx = get(p, AX) - (xp + get(p, PF))
+    lz = get(p, AZ)
+    ll = vsqrt(lx * lx + lz * lz)
+    lap = _one_sided(get(p, KLAP), ll - get(p, LL0), get(p, CLAP), lx / ll * (-vp))
     q1 += lap * lx / ll
 
     # --- head face and upper chest: distances to the rim plane (along the car's x)
@@ -551,46 +539,49 @@ def evaluate(
     jf_t = b * ct
     jf_h = c * ch - rf * sh
     face_v = vp + jf_t * wt + jf_h * wh
-    dist = p[WX] - face_x  # face to rim, through the bag
-    lbc = p[LBC]
+    dist = get(p, WX) - face_x  # face to rim, through the bag
+    lbc = get(p, LBC)
     jc_t = lbc * ct - nch * st
     chest_x = xp + lbc * st + nch * ct
     chest_v = vp + jc_t * wt
-    chest_dist = p[WXC] - chest_x
+    chest_dist = get(p, WXC) - chest_x
 
     # --- gas envelope, the two zones' intrusions, the volume and its rate
-    e, ed = x[_S], x[_SD]
-    radius, half, depth = p[BR], p[BC], p[BD]
+    e, ed = get(x, _S), get(x, _SD)
+    radius, half, depth = get(p, BR), get(p, BC), get(p, BD)
+    head_area, head_sat, chest_area, chest_sat = get(p, AH), get(p, SH), get(p, AC), get(p, SC)
     pen_h = e - dist
     pen_c = e - chest_dist
-    area_h = zone_area(pen_h, p[AH], p[SH])
-    area_c = zone_area(pen_c, p[AC], p[SC])
+    area_h = zone_area(pen_h, head_area, head_sat)
+    area_c = zone_area(pen_c, chest_area, chest_sat)
     front_area = envelope_section(e, radius, half, depth)
-    free = envelope_volume(e, radius, half, depth) - zone_volume(pen_h, p[AH], p[SH])
-    free -= zone_volume(pen_c, p[AC], p[SC])
+    free = envelope_volume(e, radius, half, depth) - zone_volume(pen_h, head_area, head_sat)
+    free -= zone_volume(pen_c, chest_area, chest_sat)
     volume, share = squeezed_volume(free)
     volume_rate = share * (front_area * ed - area_h * (ed + face_v) - area_c * (ed + chest_v))
-    mass, energy = x[_M], x[_E]
-    gamma, r_gas = p[GAM], p[RG]
+    mass, energy = get(x, _M), get(x, _E)
+    gamma, r_gas, p_amb = get(p, GAM), get(p, RG), get(p, PAMB)
     cv = r_gas / (gamma - 1.0)
     temp = energy / (mass * cv)
-    pressure = (gamma - 1.0) * energy / volume
     # A fabric bag cannot hold the gas below ambient: where the envelope would, it goes slack (the fabric
     # leaves the face, chest and panel) and the gas fills what it takes at ambient pressure.
-    collapsed = pressure < p[PAMB]
-    if collapsed:
-        pressure = p[PAMB]
-        volume = (gamma - 1.0) * energy / pressure
-    gauge = pressure - p[PAMB]
+    taut = (gamma - 1.0) * energy / volume
+    collapsed = taut < p_amb
+    pressure = where(collapsed, p_amb, taut)
+    volume = where(collapsed, (gamma - 1.0) * energy / pressure, volume)
+    gauge = pressure - p_amb
 
     # --- loads: the gauge pressure on each zone, the rim through the compressed bag
-    strike = p[CSL] * max(ed, 0.0) / max(front_area, 1e-6)  # per unit zone area
+    strike = get(p, CSL) * vmax(ed, 0.0) / vmax(front_area, 1e-6)  # per unit zone area
     bag_head = gauge * area_h * share
     bag_chest = gauge * area_c * share
     slap_head = strike * area_h
     slap_chest = strike * area_c
-    wheel = _one_sided(p[KW], p[TC] - dist, p[CW], face_v)
-    wheel_chest, hub_sternum = _hub_through_thorax(p[TC] - chest_dist, chest_v, p[KW], p[CW], p[KTH], p[TTR])
+    k_wheel, c_wheel, fabric = get(p, KW), get(p, CW), get(p, TC)
+    wheel = _one_sided(k_wheel, fabric - dist, c_wheel, face_v)
+    wheel_chest, hub_sternum = _hub_through_thorax(
+        fabric - chest_dist, chest_v, k_wheel, c_wheel, get(p, KTH), get(p, TTR)
+    )
     head_force = bag_head + slap_head + wheel
     chest_force = bag_chest + slap_chest + wheel_chest
     q1 -= head_force + chest_force
@@ -598,31 +589,38 @@ def evaluate(
     q3 -= head_force * jf_h
 
     # --- front panel: the pressure on the bag's section less the zones, tethers, folded pack
-    tension = _toe_contact(p[KFAB], e - depth, p[CFAB], ed, p[CRIMP])
-    stop = _one_sided(10.0 * p[KFAB], p[BS0] - e, p[CFAB], -ed)
+    k_fabric, c_fabric = get(p, KFAB), get(p, CFAB)
+    tension = _toe_contact(k_fabric, e - depth, c_fabric, ed, get(p, CRIMP))
+    stop = _one_sided(10.0 * k_fabric, get(p, BS0) - e, c_fabric, -ed)
     panel_push = gauge * (front_area - area_h - area_c) * share
-    folds = p[CUF] * ed if e < depth else 0.0
-    panel_acc = (panel_push - tension + stop - folds - slap_head - slap_chest) / p[PM]
+    folds = where(e < depth, get(p, CUF) * ed, 0.0)
+    panel_acc = (panel_push - tension + stop - folds - slap_head - slap_chest) / get(p, PM)
     bag_power = panel_push * ed - bag_head * face_v - bag_chest * chest_v
-    unfolding = ed if (e >= x[_U] and ed > 0.0) else 0.0
+    unfolded = get(x, _U)
+    unfolding = where((e >= unfolded) & (ed > 0.0), ed, 0.0)
 
-    fabric_share = envelope_volume(min(x[_U], depth), radius, half, depth) / envelope_volume(depth, radius, half, depth)
-    flux = signed_flux(pressure, temp, p[PAMB], p[TAMB], r_gas, gamma, p[CRIT], p[CHOKE])  # per unit C_d A
-    vent_flow = p[VCD] * vent_area * flux
-    leak_flow = p[LEAK] * fabric_share * flux
+    fabric_share = envelope_volume(vmin(unfolded, depth), radius, half, depth) / envelope_volume(
+        depth, radius, half, depth
+    )
+    t_amb = get(p, TAMB)
+    flux = signed_flux(pressure, temp, p_amb, t_amb, r_gas, gamma, get(p, CRIT), get(p, CHOKE))  # per unit C_d A
+    vent_flow = get(p, VCD) * vent_area * flux
+    leak_flow = get(p, LEAK) * fabric_share * flux
     out = vent_flow + leak_flow
-    if collapsed:  # at ambient, dV = (gamma - 1) dU / p_amb: the inflow's enthalpy less the work pushing the air
-        volume_rate = (gamma - 1.0) * (phi_in * cv * p[TIN] - out * cv * temp) / pressure
-    energy_rate = gas_derivatives(energy, volume, volume_rate, phi_in, p[TIN], out, temp, p[TAMB], r_gas, gamma)
+    t_in = get(p, TIN)
+    # at ambient, dV = (gamma - 1) dU / p_amb: the inflow's enthalpy less the work pushing the air
+    volume_rate = where(collapsed, (gamma - 1.0) * (phi_in * cv * t_in - out * cv * temp) / pressure, volume_rate)
+    energy_rate = gas_derivatives(energy, volume, volume_rate, phi_in, t_in, out, temp, t_amb, r_gas, gamma)
 
     # --- solve M q'' = Q - h (3 x 3, Cramer's rule)
+    i_head = get(p, IH)
     k1 = mt * a + mh * b
     m11 = mp + mt + mh
     m12 = k1 * ct
     m13 = mh * c * ch
-    m22 = mt * a * a + p[IT] + mh * b * b
+    m22 = mt * a * a + get(p, IT) + mh * b * b
     m23 = mh * b * c * (ct * ch + st * sh)  # cos(theta_t - theta_h)
-    m33 = mh * c * c + p[IH]
+    m33 = mh * c * c + i_head
     r1 = q1 + k1 * st * wt * wt + mh * c * sh * wh * wh
     s_th = st * ch - ct * sh  # sin(theta_t - theta_h)
     r2 = q2 - mh * b * c * s_th * wh * wh
@@ -638,22 +636,22 @@ def evaluate(
     acc_t = (c12 * r1 + c22 * r2 + c23 * r3) / det
     acc_h = (c13 * r1 + c23 * r2 + c33 * r3) / det
 
-    dx[_XP] = vp
-    dx[_TT] = wt
-    dx[_TH] = wh
-    dx[_VP] = acc_p
-    dx[_WT] = acc_t
-    dx[_WH] = acc_h
-    dx[_S] = ed
-    dx[_SD] = panel_acc
-    dx[_U] = unfolding
-    dx[_M] = phi_in - out
-    dx[_E] = energy_rate
-    dx[_PAY] = payout_rate
-    dx[_PULL] = pull_rate
-    dx[_MIN] = phi_in
-    dx[_MVENT] = vent_flow
-    dx[_MLEAK] = leak_flow
+    put(dx, _XP, vp)
+    put(dx, _TT, wt)
+    put(dx, _TH, wh)
+    put(dx, _VP, acc_p)
+    put(dx, _WT, acc_t)
+    put(dx, _WH, acc_h)
+    put(dx, _S, ed)
+    put(dx, _SD, panel_acc)
+    put(dx, _U, unfolding)
+    put(dx, _M, phi_in - out)
+    put(dx, _E, energy_rate)
+    put(dx, _PAY, payout_rate)
+    put(dx, _PULL, pull_rate)
+    put(dx, _MIN, phi_in)
+    put(dx, _MVENT, vent_flow)
+    put(dx, _MLEAK, leak_flow)
 
     head_acc_rel = acc_p + b * (ct * acc_t - st * wt * wt) + c * (ch * acc_h - sh * wh * wh)
     head_acc_z = -b * (st * acc_t + ct * wt * wt) - c * (sh * acc_h + ch * wh * wh)
@@ -662,42 +660,44 @@ def evaluate(
     # (face load, gravity and the neck's force R and moment M_oc at the condyle)
     r_x = mh * (av + head_acc_rel) + head_force
     r_z = mh * (head_acc_z + g)
-    arm = p[LOC] - c  # condyle from the head CG, along the neck axis
+    arm = get(p, LOC) - c  # condyle from the head CG, along the neck axis
     moment_r = arm * ch * r_x - arm * sh * r_z  # r_z F_x - r_x F_z of R at the condyle
     moment_face = rf * sh * head_force
-    condyle_moment = p[IH] * acc_h - moment_r - moment_face  # neck on head
+    condyle_moment = i_head * acc_h - moment_r - moment_face  # neck on head
     belt_ap = -belt * (ux * ct - uz * st)  # belt load pressing the sternum back
-    sternum = (p[BST] * max(belt_ap, 0.0) + max((bag_chest + slap_chest) * ct, 0.0)) / p[KTH] + hub_sternum * ct
+    k_thorax, travel = get(p, KTH), get(p, TTR)
+    sternum = (get(p, BST) * vmax(belt_ap, 0.0) + vmax((bag_chest + slap_chest) * ct, 0.0)) / k_thorax
+    sternum += hub_sternum * ct
 
-    y[_O_HEAD_ACCEL] = av + head_acc_rel
-    y[_O_CHEST_ACCEL] = av + chest_acc_rel
-    y[_O_HEAD_X] = xp + b * st + c * sh
-    y[_O_HEAD_V] = vp + b * ct * wt + c * ch * wh
-    y[_O_HEAD_WHEEL_DISTANCE] = dist
-    y[_O_PRESSURE] = pressure
-    y[_O_VOLUME] = volume
-    y[_O_GAS_MASS] = mass
-    y[_O_TEMPERATURE] = temp
-    y[_O_SHOULDER_BELT_FORCE] = belt
-    y[_O_LAP_BELT_FORCE] = lap
-    y[_O_BAG_FORCE] = bag_head + slap_head
-    y[_O_WHEEL_FORCE] = wheel
-    y[_O_VENT_FLOW] = vent_flow
-    y[_O_LEAK_FLOW] = leak_flow
-    y[_O_VEHICLE_ACCEL] = av
-    y[_O_KNEE_FORCE] = knee
-    y[_O_NECK_MOMENT] = neck
-    y[_O_PENETRATION] = max(0.0, pen_h)
-    y[_O_BAG_CHEST_FORCE] = bag_chest + slap_chest
-    y[_O_CHEST_WHEEL_FORCE] = wheel_chest
-    y[_O_CHEST_WHEEL_DISTANCE] = chest_dist
-    y[_O_NECK_TENSION] = -(r_x * sh + r_z * ch)  # R against the neck axis (sh, ch), condyle to head
-    y[_O_NECK_SHEAR] = r_x * ch - r_z * sh  # R across it, toward the face
-    y[_O_NECK_CONDYLE_MOMENT] = -condyle_moment
-    y[_O_CHEST_DEFLECTION] = min(sternum, p[TTR])  # the rib cage stops at the spine
-    y[_O_BAG_POWER] = bag_power
-    y[_O_CHEST_V] = chest_v
-    y[_O_BELT_PAYOUT] = x[_PAY]
+    put(y, _O_HEAD_ACCEL, av + head_acc_rel)
+    put(y, _O_CHEST_ACCEL, av + chest_acc_rel)
+    put(y, _O_HEAD_X, xp + b * st + c * sh)
+    put(y, _O_HEAD_V, vp + b * ct * wt + c * ch * wh)
+    put(y, _O_HEAD_WHEEL_DISTANCE, dist)
+    put(y, _O_PRESSURE, pressure)
+    put(y, _O_VOLUME, volume)
+    put(y, _O_GAS_MASS, mass)
+    put(y, _O_TEMPERATURE, temp)
+    put(y, _O_SHOULDER_BELT_FORCE, belt)
+    put(y, _O_LAP_BELT_FORCE, lap)
+    put(y, _O_BAG_FORCE, bag_head + slap_head)
+    put(y, _O_WHEEL_FORCE, wheel)
+    put(y, _O_VENT_FLOW, vent_flow)
+    put(y, _O_LEAK_FLOW, leak_flow)
+    put(y, _O_VEHICLE_ACCEL, av)
+    put(y, _O_KNEE_FORCE, knee)
+    put(y, _O_NECK_MOMENT, neck)
+    put(y, _O_PENETRATION, vmax(0.0, pen_h))
+    put(y, _O_BAG_CHEST_FORCE, bag_chest + slap_chest)
+    put(y, _O_CHEST_WHEEL_FORCE, wheel_chest)
+    put(y, _O_CHEST_WHEEL_DISTANCE, chest_dist)
+    put(y, _O_NECK_TENSION, -(r_x * sh + r_z * ch))  # R against the neck axis (sh, ch), condyle to head
+    put(y, _O_NECK_SHEAR, r_x * ch - r_z * sh)  # R across it, toward the face
+    put(y, _O_NECK_CONDYLE_MOMENT, -condyle_moment)
+    put(y, _O_CHEST_DEFLECTION, vmin(sternum, travel))  # the rib cage stops at the spine
+    put(y, _O_BAG_POWER, bag_power)
+    put(y, _O_CHEST_V, chest_v)
+    put(y, _O_BELT_PAYOUT, paid)
 
 
 @compiled()
@@ -768,16 +768,16 @@ def rk4_step(
     k1, k2, k3, k4, xt = work[0], work[1], work[2], work[3], work[4]
     evaluate(t, x, phi_in, vent_area, p, pulse_grid, pulse_a, k1, y)
     for i in range(n):
-        xt[i] = x[i] + 0.5 * h * k1[i]
+        put(xt, i, get(x, i) + 0.5 * h * get(k1, i))
     evaluate(t + 0.5 * h, xt, phi_in, vent_area, p, pulse_grid, pulse_a, k2, y_work)
     for i in range(n):
-        xt[i] = x[i] + 0.5 * h * k2[i]
+        put(xt, i, get(x, i) + 0.5 * h * get(k2, i))
     evaluate(t + 0.5 * h, xt, phi_in, vent_area, p, pulse_grid, pulse_a, k3, y_work)
     for i in range(n):
-        xt[i] = x[i] + h * k3[i]
+        put(xt, i, get(x, i) + h * get(k3, i))
     evaluate(t + h, xt, phi_in, vent_area, p, pulse_grid, pulse_a, k4, y_work)
     for i in range(n):
-        out[i] = x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        put(out, i, get(x, i) + h / 6.0 * (get(k1, i) + 2.0 * get(k2, i) + 2.0 * get(k3, i) + get(k4, i)))
 
 
 @compiled()
@@ -924,3 +924,104 @@ def run_open_loop(
             return k + 1, bad
     evaluate(n * dt, x, phi_table[n - 1], vent_table[n - 1], p, pulse_grid, pulse_a, dx, outputs[n])
     return -1, -1
+
+
+@compiled()
+def _check_lane(x: np.ndarray, lane: int, limits: np.ndarray) -> int:
+    """:func:`check_state` of lane ``lane`` of a block's state (len(State), LANES)."""
+    for i in range(x.shape[0]):
+        v = x[i, lane]
+        if not (v >= limits[i, 0] and v <= limits[i, 1]):
+            return i
+    if x[_M, lane] <= 0.0 or x[_E, lane] <= 0.0:
+        return _M if x[_M, lane] <= 0.0 else _E
+    return -1
+
+
+@compiled(nogil=True)
+def run_open_loop_block(
+    x0: np.ndarray,
+    dt: float,
+    substeps: int,
+    phi_table: np.ndarray,
+    vent_table: np.ndarray,
+    p: np.ndarray,
+    pulse_grid: np.ndarray,
+    pulse_a: np.ndarray,
+    limits: np.ndarray,
+    states: np.ndarray,
+    outputs: np.ndarray,
+    failed: np.ndarray,
+) -> None:
+    """:func:`run_open_loop` for a block of ``LANES`` crashes advanced together, one per SIMD lane.
+
+    Each array gains a last axis of length :data:`~active_airbag._lanes.LANES`,
+    one crash per lane; the pulses share one uniform grid. Every lane goes
+    through exactly the operations of the scalar kernel, so each crash is
+    bit-identical to its run alone (:mod:`active_airbag._lanes`).
+
+    Parameters
+    ----------
+    x0 : ndarray, shape (len(State), LANES)
+        Initial states.
+    dt : float
+        Control period [s], the block's.
+    substeps : int
+        RK4 steps per period, the block's.
+    phi_table, vent_table : ndarray, shape (n, LANES)
+        Each crash's inflator mass flow [kg/s] and vent area [m^2] per period.
+    p : ndarray, shape (len(Param), LANES)
+        Each crash's packed parameters.
+    pulse_grid : ndarray, shape (2,)
+        Start and sample interval of the shared pulse grid [s].
+    pulse_a : ndarray, shape (n_samples, LANES)
+        Each crash's vehicle acceleration on that grid [m/s^2].
+    limits : ndarray, shape (len(State), 2)
+        Each state's physical range (``STATE_LIMITS``).
+    states : ndarray, shape (n + 1, len(State), LANES)
+        Output: the states at every control instant.
+    outputs : ndarray, shape (n + 1, len(Output), LANES)
+        Output: the outputs at every control instant.
+    failed : ndarray of int64, shape (LANES, 2)
+        Output: per lane ``(-1, -1)``, or ``(step, state index)`` of its first
+        invalid state, left in ``states[step]``. A failed lane is frozen
+        there (its later rows repeat that state and mean nothing); the others
+        go on. The block stops when every lane has failed.
+    """
+    n = phi_table.shape[0]
+    lanes = x0.shape[1]
+    work = np.empty((6, x0.shape[0], lanes))
+    y_work = np.empty((outputs.shape[1], lanes))
+    dx = np.empty_like(x0)
+    x = x0.copy()
+    states[0] = x
+    failed[:] = -1
+    alive = lanes
+    for k in range(n):
+        advance(
+            k * dt,
+            x,
+            dt,
+            substeps,
+            get(phi_table, k),
+            get(vent_table, k),
+            p,
+            pulse_grid,
+            pulse_a,
+            outputs[k],
+            work,
+            y_work,
+        )
+        for lane in range(lanes):
+            step = failed[lane, 0]
+            if step >= 0:
+                x[:, lane] = states[step, :, lane]
+            else:
+                bad = _check_lane(x, lane, limits)
+                if bad >= 0:
+                    failed[lane, 0], failed[lane, 1] = k + 1, bad
+                    alive -= 1
+        states[k + 1] = x
+        if alive == 0:
+            return
+    evaluate(n * dt, x, get(phi_table, n - 1), get(vent_table, n - 1), p, pulse_grid, pulse_a, dx, outputs[n])

@@ -26,9 +26,10 @@ with h_out = c_p T for outflow and c_p T_ambient for inflow.
 
 from __future__ import annotations
 
-import math
+from typing import Any
 
 from .._compile import compiled
+from .._lanes import vexp, vlog, vsqrt, where
 
 __all__ = [
     "LAMINAR_BAND",
@@ -58,38 +59,32 @@ def choke_factor(gamma: float) -> float:
 
 
 @compiled()
-def _flux(p_up: float, t_up: float, p_down: float, r_gas: float, gamma: float, crit: float, choke: float) -> float:
-    """Isentropic mass flux per unit C_d A [kg/(s m^2)], constants precomputed."""
-    if p_up <= 0.0:
-        return 0.0
+def _flux(p_up: Any, t_up: Any, p_down: Any, r_gas: Any, gamma: Any, crit: Any, choke: Any) -> Any:
+    """Isentropic mass flux per unit C_d A [kg/(s m^2)], constants precomputed (one value or a block)."""
     r = p_down / p_up
-    if r <= crit:
-        return p_up * math.sqrt(gamma / (r_gas * t_up)) * choke
-    lr = math.log(r)
-    bracket = math.exp(2.0 / gamma * lr) - math.exp((gamma + 1.0) / gamma * lr)
-    if bracket <= 0.0:
-        return 0.0
-    return p_up * math.sqrt(2.0 * gamma / ((gamma - 1.0) * r_gas * t_up) * bracket)
+    choked = p_up * vsqrt(gamma / (r_gas * t_up)) * choke
+    lr = vlog(r)
+    bracket = vexp(2.0 / gamma * lr) - vexp((gamma + 1.0) / gamma * lr)
+    unchoked = where(bracket <= 0.0, 0.0, p_up * vsqrt(2.0 * gamma / ((gamma - 1.0) * r_gas * t_up) * bracket))
+    return where(p_up <= 0.0, 0.0, where(r <= crit, choked, unchoked))
 
 
 @compiled()
-def _laminar_flux(
-    p_up: float, t_up: float, p_down: float, r_gas: float, gamma: float, crit: float, choke: float
-) -> float:
+def _laminar_flux(p_up: Any, t_up: Any, p_down: Any, r_gas: Any, gamma: Any, crit: Any, choke: Any) -> Any:
+    """:func:`_flux`, linear in the pressure difference below ``LAMINAR_BAND`` p_up; none backwards."""
     dp = p_up - p_down
-    if dp <= 0.0:
-        return 0.0
     edge = LAMINAR_BAND * p_up
-    if dp >= edge:
-        return _flux(p_up, t_up, p_down, r_gas, gamma, crit, choke)
-    return _flux(p_up, t_up, p_up - edge, r_gas, gamma, crit, choke) * dp / edge
+    wide = dp >= edge
+    flux = _flux(p_up, t_up, where(wide, p_down, p_up - edge), r_gas, gamma, crit, choke)
+    return where(dp <= 0.0, 0.0, where(wide, flux, flux * dp / edge))
 
 
 @compiled()
-def signed_flux(
-    p_bag: float, t_bag: float, p_amb: float, t_amb: float, r_gas: float, gamma: float, crit: float, choke: float
-) -> float:
+def signed_flux(p_bag: Any, t_bag: Any, p_amb: Any, t_amb: Any, r_gas: Any, gamma: Any, crit: Any, choke: Any) -> Any:
     """Signed flux out of the bag per unit C_d A [kg/(s m^2)] (negative: inflow).
+
+    Written once for one crash (floats) and a block of crashes
+    (:mod:`active_airbag._lanes`).
 
     Parameters
     ----------
@@ -103,9 +98,11 @@ def signed_flux(
         :func:`critical_pressure_ratio` and :func:`choke_factor` of ``gamma``,
         precomputed once per run.
     """
-    if p_bag >= p_amb:
-        return _laminar_flux(p_bag, t_bag, p_amb, r_gas, gamma, crit, choke)
-    return -_laminar_flux(p_amb, t_amb, p_bag, r_gas, gamma, crit, choke)
+    out = p_bag >= p_amb
+    flux = _laminar_flux(
+        where(out, p_bag, p_amb), where(out, t_bag, t_amb), where(out, p_amb, p_bag), r_gas, gamma, crit, choke
+    )
+    return where(out, flux, -flux)
 
 
 @compiled()
@@ -211,5 +208,5 @@ def gas_derivatives(
     """
     cp = gamma * r_gas / (gamma - 1.0)
     pressure = (gamma - 1.0) * energy / volume
-    h_out = cp * t_bag if outflow >= 0.0 else cp * t_amb
+    h_out = where(outflow >= 0.0, cp * t_bag, cp * t_amb)
     return inflow * cp * t_inflow - outflow * h_out - pressure * volume_rate

@@ -357,7 +357,6 @@ class CrashModel:
         sim = self.scenario.simulation
         states = np.empty((n + 1, len(State)))
         outputs = np.empty((n + 1, len(Output)))
-        noise = self.noise(n + 1, seed)
         phi, vent = sched.sample(t[:-1])
         step, bad = dynamics.run_open_loop(
             initial_state(self.scenario),
@@ -374,9 +373,37 @@ class CrashModel:
         )
         if step >= 0:
             raise diverged(float(t[step]), bad, float(states[step, bad]))
-        sensor = outputs[:, int(Output.HEAD_ACCEL)] + noise
+        return self.open_loop_result(t, states, outputs, phi, vent, seed, inputs=warn_inputs)
+
+    def open_loop_result(
+        self,
+        time_s: FloatArray,
+        states: FloatArray,
+        outputs: FloatArray,
+        phi: FloatArray,
+        vent: FloatArray,
+        seed: int | None,
+        *,
+        inputs: InputSchedule | None,
+    ) -> SimulationResult:
+        """The result of an open-loop run of this model from its compiled arrays (one crash or a block's lane).
+
+        Parameters
+        ----------
+        time_s : ndarray, shape (n + 1,)
+            The control instants [s].
+        states, outputs : ndarray, shape (n + 1, len(State)), (n + 1, len(Output))
+            What the kernel wrote.
+        phi, vent : ndarray, shape (n,)
+            The inputs held over each period [kg/s], [m^2].
+        seed : int or None
+            The sensor noise's seed (:meth:`noise`).
+        inputs : InputSchedule or None
+            The user's input table, whose warnings the run carries.
+        """
+        sensor = outputs[:, int(Output.HEAD_ACCEL)] + self.noise(time_s.size, seed)
         held_phi, held_vent = np.append(phi, phi[-1]), np.append(vent, vent[-1])
-        return self.result(t, states, outputs, sensor, held_phi, held_vent, inputs=warn_inputs)
+        return self.result(time_s, states, outputs, sensor, held_phi, held_vent, inputs=inputs)
 
     @property
     def pulse_table(self) -> tuple[FloatArray, FloatArray]:

@@ -1,8 +1,8 @@
 """What a local cluster's fork server holds before it forks the workers: the study runner, its crash compiled.
 
 Imported once, by the fork server (:data:`~active_airbag.studies.execute.WORKER_PRELOAD`):
-it imports the runner and runs one short crash of the built-in scenario and
-one of the barrier pulse most studies start from, which loads the crash
+it imports the runner and runs one short crash of the built-in scenario, and
+one of the barrier pulse most studies start from alone and in a block, which loads the crash
 model's compiled kernels from numba's cache (or compiles them once, for all
 the workers, on a cold cache). Each worker
 forked from the server then starts with them in memory instead of importing
@@ -15,11 +15,13 @@ from . import rows  # noqa: F401  (the runner a worker unpickles its tasks into)
 
 
 def _load_the_crash_kernels() -> None:
-    from ..crash.model import CrashModel
+    from ..crash import CrashModel, simulate_many
     from ..scenarios import DEFAULT_SCENARIO, get_scenario
 
     CrashModel(get_scenario(DEFAULT_SCENARIO)).simulate(end_time_s=0.002)
-    CrashModel(get_scenario("frontal-barrier-v1")).simulate(end_time_s=0.002)  # the barrier pulse's kernel too
+    barrier = CrashModel(get_scenario("frontal-barrier-v1"))  # the barrier pulse's kernel too
+    barrier.simulate(end_time_s=0.002)
+    simulate_many([barrier] * 3, end_time_s=0.002)  # and the blocks a batch of conventional runs goes in
 
 
 try:

@@ -12,7 +12,9 @@ import hashlib
 import time
 from typing import Any
 
+from .._lanes import LANES
 from .._version import __version__
+from ..crash import simulate_many
 from ..crash.model import CrashModel
 from ..crash.sensors import FAULT_MAGNITUDE_UNITS
 from ..errors import AirbagError, ParameterError, SimulationDivergedError
@@ -27,6 +29,7 @@ __all__ = [
     "run_key",
     "run_key_of_point",
     "run_point",
+    "run_points",
     "schema",
 ]
 
@@ -106,8 +109,8 @@ def _figures(summary: CrashSummary) -> dict[str, Any]:
     return out
 
 
-def run_point(spec: StudySpec, point: RunPoint) -> dict[str, Any]:
-    """Run one point of the study; its row (never raises for a bad scenario or a diverged run)."""
+def _new_row(spec: StudySpec, point: RunPoint) -> dict[str, Any]:
+    """The row of ``point`` before its run: the axis values, the strategy, every other column empty."""
     values = point.as_dict()
     row: dict[str, Any] = {k: None for k in KEY_COLUMNS}
     row.update({k: None for k in FIGURE_COLUMNS})
@@ -116,33 +119,82 @@ def run_point(spec: StudySpec, point: RunPoint) -> dict[str, Any]:
         row["fault"] = values["fault"].kind
     row["strategy"] = point.strategy
     row["reference"] = point.reference
-    text = None if spec.base is not None else _fmu_basis(spec, point)
-    try:
-        if spec.base is None:
-            result = _run_fmu(spec, values, row)
-        else:
-            scenario = apply_point(spec.base, values)
-            text = repr(scenario)
-            row["occupant"] = scenario.occupant.preset
-            row["seat"] = scenario.seat.position
-            row["fault"] = scenario.fault.kind
-            speed = getattr(scenario.pulse, "impact_speed_mps", None)
-            row["impact_speed_kmh"] = None if speed is None else round(speed * 3.6, 9)
-            result = _run_scenario(spec, point, scenario, row)
-        row.update(_figures(summarize(result)))
-        row["status"], row["error"] = "ok", ""
-    except SimulationDivergedError as exc:
-        row["status"], row["error"] = "diverged", str(exc)
-    except AirbagError as exc:
-        row["status"], row["error"] = "invalid", str(exc)
-    row["run_key"] = run_key(spec, point, text)
     return row
 
 
-def _run_scenario(spec: StudySpec, point: RunPoint, scenario: Any, row: dict[str, Any]) -> SimulationResult:
-    """The crash of one point under its strategy (``row`` gets a controlled run's own figures)."""
-    model = CrashModel(scenario)
-    conventional = model.simulate()
+def _model_of(spec: StudySpec, point: RunPoint, row: dict[str, Any]) -> CrashModel:
+    """The embedded model of ``point`` (``row`` gets the scenario's key columns)."""
+    assert spec.base is not None
+    scenario = apply_point(spec.base, point.as_dict())
+    row["occupant"] = scenario.occupant.preset
+    row["seat"] = scenario.seat.position
+    row["fault"] = scenario.fault.kind
+    speed = getattr(scenario.pulse, "impact_speed_mps", None)
+    row["impact_speed_kmh"] = None if speed is None else round(speed * 3.6, 9)
+    return CrashModel(scenario)
+
+
+def _ended(row: dict[str, Any], exc: AirbagError) -> None:
+    row["status"] = "diverged" if isinstance(exc, SimulationDivergedError) else "invalid"
+    row["error"] = str(exc)
+
+
+def run_points(spec: StudySpec, points: list[RunPoint]) -> list[dict[str, Any]]:
+    """The rows of ``points`` (never raises for a bad scenario or a diverged run).
+
+    The conventional crashes of each ``LANES`` points (every point's, a
+    controlled one's as its reference and its comparison) run together in
+    blocks (:func:`~active_airbag.crash.simulate_many`), bit-identical to
+    running them one by one.
+    """
+    rows: list[dict[str, Any]] = []
+    for start in range(0, len(points), LANES):
+        rows += _run_chunk(spec, points[start : start + LANES])
+    return rows
+
+
+def _run_chunk(spec: StudySpec, points: list[RunPoint]) -> list[dict[str, Any]]:
+    rows = [_new_row(spec, p) for p in points]
+    texts: list[str | None] = [None if spec.base is not None else _fmu_basis(spec, p) for p in points]
+    models: dict[int, CrashModel] = {}
+    for i, (point, row) in enumerate(zip(points, rows, strict=True)):
+        if spec.base is None:
+            continue
+        try:
+            models[i] = _model_of(spec, point, row)
+            texts[i] = repr(models[i].scenario)
+        except AirbagError as exc:
+            _ended(row, exc)
+    conventional = dict(zip(models, simulate_many(list(models.values())), strict=True))
+    for i, (point, row) in enumerate(zip(points, rows, strict=True)):
+        if row["status"] is None:
+            try:
+                if spec.base is None:
+                    result = _run_fmu(spec, point.as_dict(), row)
+                else:
+                    crash = conventional[i]
+                    if isinstance(crash, SimulationDivergedError):
+                        raise crash
+                    result = _run_scenario(spec, point, models[i], crash, row)
+                row.update(_figures(summarize(result)))
+                row["status"], row["error"] = "ok", ""
+            except AirbagError as exc:
+                _ended(row, exc)
+        row["run_key"] = run_key(spec, point, texts[i])
+    return rows
+
+
+def run_point(spec: StudySpec, point: RunPoint) -> dict[str, Any]:
+    """Run one point of the study; its row (never raises for a bad scenario or a diverged run)."""
+    return run_points(spec, [point])[0]
+
+
+def _run_scenario(
+    spec: StudySpec, point: RunPoint, model: CrashModel, conventional: SimulationResult, row: dict[str, Any]
+) -> SimulationResult:
+    """The crash of one point under its strategy, given its conventional crash (``row`` gets a controlled
+    run's own figures)."""
+    scenario = model.scenario
     if point.strategy == "conventional":
         return conventional  # before the control imports: python-control and scipy.signal cost a worker 3-4 s
     from ..controllers.monitor import MonitorParams
@@ -214,7 +266,7 @@ def run_batch(spec: StudySpec, points: list[RunPoint]) -> tuple[list[dict[str, A
 
     start = time.perf_counter()
     with single_threaded_blas():
-        rows = [run_point(spec, p) for p in points]
+        rows = run_points(spec, points)
     return rows, time.perf_counter() - start
 
 
