@@ -44,6 +44,14 @@ Prints, after a warm-up (compilation excluded):
   (the cluster's start excluded; ``sweep_cluster_start_s`` is that start);
 * ``sweep_overhead_percent``: the share of the workers' wall time not spent
   computing runs (scheduling, transfers, writing the parts);
+* ``batch_crashes_per_s_per_core``: crashes per second of
+  ``simulate_many`` on one core, ``batch_size`` baseline crashes (each with
+  its own vent area) in blocks of ``batch_lanes`` crashes advanced together
+  (one per SIMD lane), results built; ``batch_vs_scalar``: the same crashes
+  run one by one (``CrashModel.simulate``) over the batch, timed alternately
+  with it (median of the ratios);
+* ``sweep_vs_two_cores``: ``sweep_crashes_per_s`` / (2 / ``baseline_simulation_ms``),
+  the share of two cores' scalar crash rate the study reaches;
 * ``bound_run_ms``: one run of the achievable bound's search (a schedule
   through the finite default actuators, the compiled crash, HIC36 and the
   wheel forces), median, and ``bound_run_vs_crash`` = that /
@@ -61,6 +69,7 @@ import sys
 import tempfile
 import time
 
+from active_airbag._lanes import LANES
 from active_airbag.crash import CrashModel
 from active_airbag.evaluation import summarize
 from active_airbag.parallel import available_cores
@@ -114,6 +123,40 @@ def _sweep(repeat: int) -> dict[str, float]:
     }
 
 
+BATCH_SIZE = 64
+"""Crashes of the batch benchmark (eight blocks)."""
+
+
+def _batch(model: CrashModel, repeat: int) -> tuple[float, float]:
+    """``simulate_many`` of ``BATCH_SIZE`` copies of ``model``'s scenario, each with its own vent area.
+
+    Returns the batch's median time [ms] and the median ratio of the same
+    crashes run one by one (``CrashModel.simulate``) to the batch, the two
+    timed alternately so that both see the same machine.
+    """
+    import dataclasses
+
+    from active_airbag.crash import simulate_many
+
+    s = model.scenario
+    models = [
+        CrashModel(dataclasses.replace(s, inputs=dataclasses.replace(s.inputs, vent_area_m2=1.0e-3 + 3.0e-5 * i)))
+        for i in range(BATCH_SIZE)
+    ]
+    simulate_many(models)  # compile (or load the cache)
+    times, ratios = [], []
+    for _ in range(max(5, repeat // 10)):
+        t0 = time.perf_counter()
+        simulate_many(models)
+        t1 = time.perf_counter()
+        for m in models:
+            m.simulate()
+        t2 = time.perf_counter()
+        times.append(t1 - t0)
+        ratios.append((t2 - t1) / (t1 - t0))
+    return statistics.median(times) * 1e3, statistics.median(ratios)
+
+
 def _bound_run_ms(repeat: int) -> float:
     """One cost evaluation of the bound's search on the baseline with the finite default actuators."""
     import dataclasses
@@ -140,6 +183,7 @@ def main() -> int:
     model.simulate()  # compile (or load the cache) and warm up
     steps = model.instants().size - 1
     sim_ms = _median_ms(model.simulate, args.repeat)
+    batch_ms, batch_ratio = _batch(model, args.repeat)
     ivp_ms = _median_ms(lambda: model.simulate_reference(rtol=1e-8), 1)
 
     from active_airbag.controllers import LoopShapingController
@@ -223,6 +267,11 @@ def main() -> int:
         "reproduce_warm_s": round(runs[1], 2),
         "reproduce_no_figures_s": round(runs[2], 2),
         **sweep,
+        "sweep_vs_two_cores": round(sweep["sweep_crashes_per_s"] * sim_ms / 2e3, 3),
+        "batch_crashes_per_s_per_core": round(BATCH_SIZE / batch_ms * 1e3, 1),
+        "batch_size": BATCH_SIZE,
+        "batch_lanes": LANES,
+        "batch_vs_scalar": round(batch_ratio, 2),
         "bound_run_ms": round(bound_ms, 3),
         "bound_run_vs_crash": round(bound_ms / sim_ms, 2),
     }

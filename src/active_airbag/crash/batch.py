@@ -63,13 +63,21 @@ def _lanes(runs: Sequence[_Run], column: object) -> FloatArray:
     return np.ascontiguousarray(np.stack(arrays, axis=-1))
 
 
+def _samples_used(run: _Run) -> int:
+    """The pulse samples a run to its last instant reads (the kernel's reads, and the pulse's end, unchanged)."""
+    grid, accel = run.model.pulse_table
+    last = (float(run.time_s[-1]) - float(grid[0])) / float(grid[1])
+    return min(accel.size, max(int(last), 0) + 3)
+
+
 def _block(runs: Sequence[_Run]) -> list[Outcome]:
     """Up to ``LANES`` compatible runs through :func:`~.dynamics.run_open_loop_block`."""
     first = runs[0]
     sim = first.model.scenario.simulation
     n = first.time_s.size - 1
-    states = np.empty((n + 1, len(State), LANES))
-    outputs = np.empty((n + 1, len(Output), LANES))
+    used = _samples_used(first)  # the same for the whole block (one grid, one run length)
+    states = np.empty((LANES, n + 1, len(State)))
+    outputs = np.empty((LANES, n + 1, len(Output)))
     failed = np.empty((LANES, 2), dtype=np.int64)
     dynamics.run_open_loop_block(
         _lanes(runs, lambda r: initial_state(r.model.scenario)),
@@ -79,7 +87,7 @@ def _block(runs: Sequence[_Run]) -> list[Outcome]:
         _lanes(runs, lambda r: r.vent),
         _lanes(runs, lambda r: r.model.params),
         first.model.pulse_table[0],
-        _lanes(runs, lambda r: r.model.pulse_table[1]),
+        _lanes(runs, lambda r: r.model.pulse_table[1][:used]),
         dynamics.STATE_LIMITS,
         states,
         outputs,
@@ -89,13 +97,13 @@ def _block(runs: Sequence[_Run]) -> list[Outcome]:
     for lane, run in enumerate(runs):
         step, bad = int(failed[lane, 0]), int(failed[lane, 1])
         if step >= 0:
-            out.append(diverged(float(run.time_s[step]), bad, float(states[step, bad, lane])))
+            out.append(diverged(float(run.time_s[step]), bad, float(states[lane, step, bad])))
             continue
         out.append(
             run.model.open_loop_result(
                 run.time_s,
-                np.ascontiguousarray(states[:, :, lane]),
-                np.ascontiguousarray(outputs[:, :, lane]),
+                states[lane],
+                outputs[lane],
                 run.phi,
                 run.vent,
                 run.seed,

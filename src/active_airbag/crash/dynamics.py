@@ -938,6 +938,14 @@ def _check_lane(x: np.ndarray, lane: int, limits: np.ndarray) -> int:
     return -1
 
 
+@compiled()
+def _scatter(block: np.ndarray, rows: np.ndarray, k: int) -> None:
+    """Row ``k`` of each lane's own table ``rows[lane]`` from a block's values ``block`` (n, LANES)."""
+    for lane in range(block.shape[1]):
+        for i in range(block.shape[0]):
+            rows[lane, k, i] = block[i, lane]
+
+
 @compiled(nogil=True)
 def run_open_loop_block(
     x0: np.ndarray,
@@ -955,10 +963,12 @@ def run_open_loop_block(
 ) -> None:
     """:func:`run_open_loop` for a block of ``LANES`` crashes advanced together, one per SIMD lane.
 
-    Each array gains a last axis of length :data:`~active_airbag._lanes.LANES`,
-    one crash per lane; the pulses share one uniform grid. Every lane goes
-    through exactly the operations of the scalar kernel, so each crash is
-    bit-identical to its run alone (:mod:`active_airbag._lanes`).
+    The inputs gain a last axis of length :data:`~active_airbag._lanes.LANES`,
+    one crash per lane; the pulses share one uniform grid. Each lane's states
+    and outputs come out as its own table, as :func:`run_open_loop` writes
+    them. Every lane goes through exactly the operations of the scalar
+    kernel, so each crash is bit-identical to its run alone
+    (:mod:`active_airbag._lanes`).
 
     Parameters
     ----------
@@ -978,50 +988,40 @@ def run_open_loop_block(
         Each crash's vehicle acceleration on that grid [m/s^2].
     limits : ndarray, shape (len(State), 2)
         Each state's physical range (``STATE_LIMITS``).
-    states : ndarray, shape (n + 1, len(State), LANES)
-        Output: the states at every control instant.
-    outputs : ndarray, shape (n + 1, len(Output), LANES)
-        Output: the outputs at every control instant.
+    states : ndarray, shape (LANES, n + 1, len(State))
+        Output: each crash's state at every control instant.
+    outputs : ndarray, shape (LANES, n + 1, len(Output))
+        Output: each crash's outputs at every control instant.
     failed : ndarray of int64, shape (LANES, 2)
         Output: per lane ``(-1, -1)``, or ``(step, state index)`` of its first
-        invalid state, left in ``states[step]``. A failed lane is frozen
-        there (its later rows repeat that state and mean nothing); the others
-        go on. The block stops when every lane has failed.
+        invalid state, left in ``states[lane, step]``. A failed lane is
+        frozen there (its later rows mean nothing); the others go on. The
+        block stops when every lane has failed.
     """
     n = phi_table.shape[0]
     lanes = x0.shape[1]
     work = np.empty((6, x0.shape[0], lanes))
-    y_work = np.empty((outputs.shape[1], lanes))
+    y = np.empty((outputs.shape[2], lanes))
+    y_work = np.empty_like(y)
     dx = np.empty_like(x0)
     x = x0.copy()
-    states[0] = x
+    _scatter(x, states, 0)
     failed[:] = -1
     alive = lanes
     for k in range(n):
-        advance(
-            k * dt,
-            x,
-            dt,
-            substeps,
-            get(phi_table, k),
-            get(vent_table, k),
-            p,
-            pulse_grid,
-            pulse_a,
-            outputs[k],
-            work,
-            y_work,
-        )
+        advance(k * dt, x, dt, substeps, get(phi_table, k), get(vent_table, k), p, pulse_grid, pulse_a, y, work, y_work)
+        _scatter(y, outputs, k)
         for lane in range(lanes):
             step = failed[lane, 0]
             if step >= 0:
-                x[:, lane] = states[step, :, lane]
+                x[:, lane] = states[lane, step]
             else:
                 bad = _check_lane(x, lane, limits)
                 if bad >= 0:
                     failed[lane, 0], failed[lane, 1] = k + 1, bad
                     alive -= 1
-        states[k + 1] = x
+        _scatter(x, states, k + 1)
         if alive == 0:
             return
-    evaluate(n * dt, x, get(phi_table, n - 1), get(vent_table, n - 1), p, pulse_grid, pulse_a, dx, outputs[n])
+    evaluate(n * dt, x, get(phi_table, n - 1), get(vent_table, n - 1), p, pulse_grid, pulse_a, dx, y)
+    _scatter(y, outputs, n)

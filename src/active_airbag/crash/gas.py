@@ -63,8 +63,8 @@ def _flux(p_up: Any, t_up: Any, p_down: Any, r_gas: Any, gamma: Any, crit: Any, 
     """Isentropic mass flux per unit C_d A [kg/(s m^2)], constants precomputed (one value or a block)."""
     r = p_down / p_up
     choked = p_up * vsqrt(gamma / (r_gas * t_up)) * choke
-    lr = vlog(r)
-    bracket = vexp(2.0 / gamma * lr) - vexp((gamma + 1.0) / gamma * lr)
+    q = vexp(vlog(r) / gamma)  # r^(1/gamma): r^(2/gamma) - r^((gamma+1)/gamma) = q (q - r), one exp and one log
+    bracket = q * (q - r)
     unchoked = where(bracket <= 0.0, 0.0, p_up * vsqrt(2.0 * gamma / ((gamma - 1.0) * r_gas * t_up) * bracket))
     return where(p_up <= 0.0, 0.0, where(r <= crit, choked, unchoked))
 
