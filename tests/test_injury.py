@@ -136,10 +136,14 @@ def _random_signal(rng, kind, n):
         return -600.0 * np.convolve(rng.random(n), np.ones(25) / 25)[:n]
     if kind == "flat":
         return np.full(n, -250.0)
+    if kind == "tiny":  # the squared bounds' fifth powers leave the normal range: no pruning, still exact
+        return 1e-58 * rng.normal(0.0, 400.0, n)
+    if kind == "huge":
+        return 1e45 * rng.exponential(300.0, n)
     return 800.0 * rng.random(n) ** 6  # rare large values
 
 
-@pytest.mark.parametrize("kind", ["noise", "spikes", "smooth", "flat", "peaky"])
+@pytest.mark.parametrize("kind", ["noise", "spikes", "smooth", "flat", "peaky", "tiny", "huge"])
 def test_hic_equals_the_brute_force_on_random_signals(kind):
     """The branch and bound prunes only windows that cannot win: the same maximum as every pair."""
     rng = np.random.default_rng(abs(hash(kind)) % 2**32)

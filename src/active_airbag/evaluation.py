@@ -329,9 +329,9 @@ class InjuryTable:
 def _peak(result: SimulationResult, channel: Output, sign: float = 1.0) -> float | None:
     """Largest ``sign * channel``, or None where the plant does not provide it."""
     y = result.output(channel)
-    if not np.all(np.isfinite(y)):
+    if not np.isfinite(y).all():
         return None
-    return float(np.max(sign * y))
+    return float(y.max() if sign > 0.0 else (sign * y).max())
 
 
 def rise_rate(time_s: np.ndarray, signal: np.ndarray) -> float | None:
@@ -497,7 +497,7 @@ def euro_ncap_of(
 
     def channel(which: Output, transform: Callable[[np.ndarray], np.ndarray]) -> np.ndarray | None:
         y = result.output(which)
-        return transform(y) if np.all(np.isfinite(y)) else None
+        return transform(y) if np.isfinite(y).all() else None
 
     head = np.abs(result.head_accel_mps2)
     moment = channel(Output.NECK_CONDYLE_MOMENT, lambda m: np.maximum(-m, 0.0))

@@ -20,6 +20,13 @@ brute-force maximum over all sample pairs; the tests check that on random
 signals. Range maxima come from a sparse table (O(1) per query). Bounds are
 inflated by 1e-12 relative so that rounding in C never prunes a pair that
 could tie.
+
+The bounds are compared without square roots, on both sides squared: A^2.5 /
+D^1.5 <= v* as A^5 <= v*^2 D^3 and A M^1.5 <= v* as A^2 M^3 <= v*^2 (all
+terms positive; their rounding, a few units in the last place, is far inside
+the 1e-12 slack). The same test screens each pair of a block before its value
+is computed. Where a power leaves the normal range of doubles (below
+``_TINY``) nothing is pruned, so the search stays exact there too, only slower.
 """
 
 from __future__ import annotations
@@ -53,12 +60,26 @@ def _range_max(table: np.ndarray, lo: int, hi: int) -> float:  # pragma: no cove
     return max(table[lev, lo], table[lev, hi - (1 << lev) + 1])
 
 
+_SLACK2 = _SLACK * _SLACK
+
+_TINY = 1e-290
+"""Below this a power of the squared bounds may have lost precision (subnormal): no pruning on it."""
+
+
 @compiled()
-def _bound(area: float, shortest: float, peak: float) -> float:  # pragma: no cover - compiled
-    """Upper bound of v over ends whose area is at most ``area`` and duration at least ``shortest``."""
-    by_duration = area * area * math.sqrt(area) / (shortest * math.sqrt(shortest))
-    by_peak = area * peak * math.sqrt(peak)
-    return min(by_duration, by_peak) * _SLACK
+def _beaten(area: float, shortest: float, peak: float, best: float) -> bool:  # pragma: no cover - compiled
+    """Whether every end whose area is at most ``area`` and duration at least ``shortest`` (within a range
+    whose largest sample is ``peak``) is provably no better than ``best``: min(A^2.5 / D^1.5, A M^1.5)
+    (1 + 1e-12) <= best, compared squared."""
+    if best <= 0.0:
+        return False
+    limit = best * best
+    a2 = area * area
+    by_duration = a2 * a2 * area * _SLACK2
+    if by_duration >= _TINY and by_duration <= limit * (shortest * shortest * shortest):
+        return True
+    by_peak = a2 * (peak * peak * peak) * _SLACK2
+    return by_peak >= _TINY and by_peak <= limit
 
 
 @compiled()
@@ -119,14 +140,18 @@ def hic_search(t: np.ndarray, a: np.ndarray, window: float) -> tuple[float, int,
             continue
         ti = t[i]
         ci = cum[i]
-        if _bound(cum[last] - ci, t[i + 1] - ti, _range_max(table, i, last)) <= best:
+        if _beaten(cum[last] - ci, t[i + 1] - ti, _range_max(table, i, last), best):
             continue  # no window from this start can win
         for j0 in range(i + 1, last + 1, BLOCK):
             j1 = min(j0 + BLOCK - 1, last)
-            if _bound(cum[j1] - ci, t[j0] - ti, _range_max(table, i, j1)) <= best:
+            if _beaten(cum[j1] - ci, t[j0] - ti, _range_max(table, i, j1), best):
                 continue
             for j in range(j0, j1 + 1):
-                v = _value(cum[j] - ci, t[j] - ti)
+                area = cum[j] - ci
+                duration = t[j] - ti
+                if _beaten(area, duration, 0.0, best):  # this pair's own value, squared (no peak bound)
+                    continue
+                v = _value(area, duration)
                 if v > best:
                     best, bi, bj = v, i, j
     return best, bi, bj

@@ -52,6 +52,8 @@ against the protocol before a rating use.
 
 from __future__ import annotations
 
+import functools
+
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -130,29 +132,50 @@ class Scale:
     def assess(self, channel: float | Signal, dt_s: float) -> tuple[float, bool, float]:
         """The points, whether the capping limit is exceeded, and the level judged (the value or the peak; for
         one duration, the level held that long), for a value or a sampled channel."""
-        if isinstance(channel, float):
+        if isinstance(channel, float) or not self.durations_s:
             if self.durations_s:
                 raise ParameterError("Scale.assess: a duration limit needs the sampled channel, not a value")
-            grid, levels = np.zeros(1), np.array([channel])
-        elif not self.durations_s:
-            grid, levels = np.zeros(1), np.array([np.max(channel)])
-        else:
-            grid = np.asarray(self.durations_s, dtype=float)
-            if grid.size > 1:  # a force-duration limit: every sample duration up to the last given
-                grid = np.arange(int(np.ceil(grid[-1] / dt_s - 1e-9)) + 1, dtype=float) * dt_s
-            levels = exceedance_levels(channel, dt_s, grid)
-        higher, lower = self._at(self.higher, grid), self._at(self.lower, grid)
+            level = channel if isinstance(channel, float) else float(channel.max())
+            capped = self.capping is not None and level > self.capping[0]
+            return _points(level, self.higher[0], self.lower[0]), capped, level
+        grid, higher, lower, capping = _limits_on(self, dt_s)
+        levels = exceedance_levels(channel, dt_s, grid)
         span = lower - higher
         with np.errstate(divide="ignore", invalid="ignore"):
             slide = np.where(span > 0.0, FULL_POINTS * (lower - levels) / span, 0.0)  # a step where they meet
-        points = np.where(levels <= higher, FULL_POINTS, np.clip(slide, 0.0, FULL_POINTS))
-        capped = self.capping is not None and bool(np.any(levels > self._at(self.capping, grid)))
-        return float(np.min(points)), capped, float(levels[0])
+        points = np.where(levels <= higher, FULL_POINTS, np.minimum(np.maximum(slide, 0.0), FULL_POINTS))
+        capped = capping is not None and bool((levels > capping).any())
+        return float(points.min()), capped, float(levels[0])
 
-    def _at(self, limit: tuple[float, ...], grid: Signal) -> Signal:
-        if len(self.durations_s) > 1:
-            return np.interp(grid, self.durations_s, limit)
+
+def _points(level: float, higher: float, lower: float) -> float:
+    """The sliding scale's points of one level: 4 at ``higher`` or below, 0 at ``lower`` or above, linear
+    between (a step where they meet)."""
+    if level <= higher:
+        return FULL_POINTS
+    if lower <= higher:
+        return 0.0
+    return min(max(FULL_POINTS * (lower - level) / (lower - higher), 0.0), FULL_POINTS)
+
+
+@functools.lru_cache(maxsize=256)
+def _limits_on(scale: Scale, dt_s: float) -> tuple[Signal, Signal, Signal, Signal | None]:
+    """A duration scale's grid of durations [s] and its higher, lower and capping limits on it (kept per
+    scale and sample interval: every run of a study has the same)."""
+    grid = np.asarray(scale.durations_s, dtype=float)
+    if grid.size > 1:  # a force-duration limit: every sample duration up to the last given
+        grid = np.arange(int(np.ceil(grid[-1] / dt_s - 1e-9)) + 1, dtype=float) * dt_s
+
+    def on_grid(limit: tuple[float, ...]) -> Signal:
+        if len(scale.durations_s) > 1:
+            return np.interp(grid, scale.durations_s, limit)
         return np.full(grid.shape, limit[0])
+
+    arrays = [on_grid(scale.higher), on_grid(scale.lower), None if scale.capping is None else on_grid(scale.capping)]
+    for array in (grid, *arrays):
+        if array is not None:
+            array.flags.writeable = False  # shared by every call
+    return grid, arrays[0], arrays[1], arrays[2]  # type: ignore[return-value]
 
 
 def _scalar(higher: float, lower: float, capping: float | None = None) -> Scale:

@@ -43,13 +43,13 @@ def exceedance_levels(signal: ArrayLike, dt_s: float, durations_s: ArrayLike) ->
     """
     y = np.asarray(signal, dtype=float)
     d = np.asarray(durations_s, dtype=float)
-    if y.ndim != 1 or y.size == 0 or not np.all(np.isfinite(y)):
+    if y.ndim != 1 or y.size == 0 or not np.isfinite(y).all():
         raise ParameterError(f"signal of shape {y.shape}: must be 1-D, non-empty and finite")
     if not (math.isfinite(dt_s) and dt_s > 0.0):
         raise ParameterError(f"dt_s = {dt_s!r}: must be a positive sample interval [s]")
-    if d.ndim != 1 or not np.all(np.isfinite(d)) or np.any(d < 0.0):
+    if d.ndim != 1 or not np.isfinite(d).all() or (d < 0.0).any():
         raise ParameterError("durations_s: must be a 1-D array of finite durations >= 0 [s]")
     ranked = np.sort(y)[::-1]
     # ceil(d/dt) samples cover d; the tolerance keeps 3 ms at 0.1 ms steps at 30 samples, not 31
     count = np.ceil(d / dt_s - 1e-9).astype(np.int64)
-    return ranked[np.clip(count - 1, 0, y.size - 1)]
+    return ranked[np.minimum(np.maximum(count - 1, 0), y.size - 1)]
