@@ -2,7 +2,9 @@
 
     python benchmarks/run.py [--json] [--repeat N]
 
-Prints, after a warm-up (compilation excluded):
+Prints, after a warm-up (compilation excluded), in a process whose allocator
+reuses freed memory as the toolkit's own processes do
+(:func:`active_airbag.parallel.reuse_freed_memory`):
 
 * ``baseline_simulation_ms``: one baseline crash (150 ms at the 10 kHz control
   rate), median wall time;
@@ -72,7 +74,7 @@ import time
 from active_airbag._lanes import LANES
 from active_airbag.crash import CrashModel
 from active_airbag.evaluation import summarize
-from active_airbag.parallel import available_cores
+from active_airbag.parallel import available_cores, reuse_freed_memory
 from active_airbag.scenarios import DEFAULT_SCENARIO, get_scenario
 from active_airbag.sysid import InflatorChannel, VentChannel, identify
 
@@ -178,6 +180,7 @@ def main() -> int:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--repeat", type=int, default=50, help="timed repetitions of the fast runs")
     args = parser.parse_args()
+    reuse_freed_memory()
 
     model = CrashModel(get_scenario(DEFAULT_SCENARIO))
     model.simulate()  # compile (or load the cache) and warm up

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 from numba import njit
 
-from active_airbag._lanes import LANES, get, put, vcos, vexp, vlog, vmax, vmin, vsin, vsqrt, vtanh, where
+from active_airbag._lanes import LANES, get, put, vexp, vlog, vmax, vmin, vsqrt, where
+from active_airbag._vmath import vsincos, vtanh
 from active_airbag.crash import CrashModel, InputSchedule, Output, State, dynamics, simulate_many
 from active_airbag.crash.occupants import with_occupant
 from active_airbag.errors import SimulationDivergedError
@@ -21,7 +22,7 @@ def _mix(x, out):  # type: ignore[no-untyped-def]
     """Every generic helper once; compiled for one value (1-D) and for a block (2-D)."""
     a, b = get(x, 0), get(x, 1)
     c = a * b + 0.5 * a - b / 3.0
-    d = where(c > 0.1, vsqrt(a * a + b * b), vsin(c) + vcos(b))
+    d = where(c > 0.1, vsqrt(a * a + b * b), vsincos(c)[0] + vsincos(b)[1])
     e = vmax(0.0, d - 0.3) + vmin(a, b)
     e = where((a > 0.2) & (b < 0.9) | ~(a < b), e * vtanh(a / 0.05), -e)
     put(out, 0, e + vexp(vlog(a + 1.0)))
@@ -44,7 +45,7 @@ def test_a_lane_computes_what_one_value_computes_bit_for_bit() -> None:
     assert block[0, 0] == pytest.approx(
         (max(0.0, d - 0.3) + min(a, b)) * (math.tanh(a / 0.05) if (a > 0.2 and b < 0.9) or a >= b else -1.0)
         + math.exp(math.log(a + 1.0)),
-        rel=1e-15,
+        rel=1e-14,  # sin, cos and tanh within a few units in the last place of the C library's
     )
 
 

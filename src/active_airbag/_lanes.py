@@ -9,18 +9,20 @@ multiplies, divides and takes square roots of in one instruction per block
 
 Every lane goes through the same IEEE operations as the scalar code, in the
 same order: +, -, *, / and sqrt are correctly rounded whatever the vector
-width, the transcendental functions (sin, cos, exp, log, tanh) are the
-scalar ones called lane by lane, and no operation is contracted into a fused
-multiply-add (numba compiles without fast-math). A crash computed in a lane
-of a block is therefore bit-identical to the same crash computed alone.
+width, sin, cos and tanh are written in those operations too (:mod:`._vmath`),
+exp and log are the C library's, called lane by lane, and no operation is
+contracted into a fused multiply-add (numba compiles without fast-math). A
+crash computed in a lane of a block is therefore bit-identical to the same
+crash computed alone.
 
 The source the two share uses a few generic helpers instead of Python's
 branches and builtins, since a block has no single truth value:
 
 * :func:`where` (``numpy.where`` for one value or a block), :func:`vmin`,
   :func:`vmax`;
-* :func:`vsin`, :func:`vcos`, :func:`vexp`, :func:`vlog`, :func:`vtanh`,
-  :func:`vsqrt`;
+* :func:`vsqrt`, :func:`vexp`, :func:`vlog`, and for :mod:`._vmath` exact
+  roundings (:func:`vrint`, :func:`vfloor`) and a scaling by a power of two
+  (:func:`scale2`);
 * :func:`get` and :func:`put`: ``x[i]`` of a 1-D array for one crash, the
   row ``i`` of a ``(n, LANES)`` array for a block;
 * comparisons give a ``bool`` for one crash and a :class:`Mask` for a
@@ -49,15 +51,15 @@ __all__ = [
     "Mask",
     "get",
     "put",
+    "scale2",
     "splat",
-    "vcos",
     "vexp",
+    "vfloor",
     "vlog",
     "vmax",
     "vmin",
-    "vsin",
+    "vrint",
     "vsqrt",
-    "vtanh",
     "where",
 ]
 
@@ -249,7 +251,9 @@ _binary(operator.imul, lambda b, x, y: b.fmul(x, y))
 _binary(operator.itruediv, lambda b, x, y: b.fdiv(x, y))
 
 
-def _comparison(op: Any, symbol: str) -> None:
+def _comparison(op: Any, symbol: str, ordered: bool = True) -> None:
+    """A lane-wise comparison, with Python's answer for NaN (false, but true for ``!=``: ``ordered`` False)."""
+
     @intrinsic
     def vector_cmp(typingctx: Any, a: Any, b: Any) -> Any:
         if not ((_is_lanes(a) or _is_real(a)) and (_is_lanes(b) or _is_real(b))):
@@ -258,7 +262,8 @@ def _comparison(op: Any, symbol: str) -> None:
         def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
             va = _as_vector(context, builder, args[0], sig.args[0])
             vb = _as_vector(context, builder, args[1], sig.args[1])
-            return builder.fcmp_ordered(symbol, va, vb)
+            compare = builder.fcmp_ordered if ordered else builder.fcmp_unordered
+            return compare(symbol, va, vb)
 
         return signature(Mask, a, b), codegen
 
@@ -273,6 +278,8 @@ _comparison(operator.lt, "<")
 _comparison(operator.le, "<=")
 _comparison(operator.gt, ">")
 _comparison(operator.ge, ">=")
+_comparison(operator.eq, "==")
+_comparison(operator.ne, "!=", ordered=False)
 
 
 @intrinsic
@@ -408,6 +415,85 @@ def _vmin(a, b):  # type: ignore[no-untyped-def]
     return None
 
 
+# --- exact roundings and powers of two (for the elementary functions of ``_vmath``) ----------------
+
+
+def _shape(ty: Any) -> tuple[Any, Any, int | None]:
+    """The LLVM double and i64 types of one value (``float64``) or a block, and the lane count (None: one)."""
+    if _is_lanes(ty):
+        return _VEC, ir.VectorType(ir.IntType(64), LANES), LANES
+    return ir.DoubleType(), ir.IntType(64), None
+
+
+def _constant(llty: Any, lanes: int | None, value: float | int) -> Any:
+    element = llty.element if lanes is not None else llty
+    return ir.Constant(llty, [ir.Constant(element, value)] * lanes) if lanes is not None else ir.Constant(llty, value)
+
+
+def _float_or_lanes(a: Any) -> bool:
+    return _is_lanes(a) or isinstance(a, types.Float)
+
+
+def _rounding(name: str, doc: str) -> Any:
+    """``llvm.<name>`` of one float64 or of a block (an exact operation: the same bits either way)."""
+
+    @intrinsic
+    def rounding(typingctx: Any, a: Any) -> Any:
+        if not _float_or_lanes(a):
+            return None
+
+        def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+            dty, _, lanes = _shape(sig.args[0])
+            value = context.cast(builder, args[0], sig.args[0], types.float64) if lanes is None else args[0]
+            suffix = "f64" if lanes is None else f"v{LANES}f64"
+            kind = ir.FunctionType(dty, [dty])
+            callee = cgutils.get_or_insert_function(builder.module, kind, f"llvm.{name}.{suffix}")
+            return builder.call(callee, [value])
+
+        return signature(Lanes if _is_lanes(a) else types.float64, a), codegen
+
+    rounding.__doc__ = doc
+    return rounding
+
+
+vrint = _rounding("rint", "The nearest integer (ties to even), as a float; lane by lane for a block.")
+vfloor = _rounding("floor", "The largest integer not above, as a float; lane by lane for a block.")
+
+
+@intrinsic
+def scale2(typingctx: Any, x: Any, k: Any) -> Any:
+    """``x * 2**k`` for an integer-valued ``k`` (a float) in [-2044, 2046], by two exact powers of two.
+
+    ``k`` outside is clamped to it and NaN taken as 0, so that no lane converts an undefined value.
+    """
+    if not (_float_or_lanes(x) and _float_or_lanes(k)):
+        return None
+    result = Lanes if _is_lanes(x) or _is_lanes(k) else types.float64
+
+    def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+        dty, ity, lanes = _shape(sig.return_type)
+        if lanes is None:
+            xv = context.cast(builder, args[0], sig.args[0], types.float64)
+            kv = context.cast(builder, args[1], sig.args[1], types.float64)
+        else:
+            xv = _as_vector(context, builder, args[0], sig.args[0])
+            kv = _as_vector(context, builder, args[1], sig.args[1])
+        zero = _constant(dty, lanes, 0.0)
+        kv = builder.select(builder.fcmp_unordered("uno", kv, kv), zero, kv)
+        low, high = _constant(dty, lanes, -2044.0), _constant(dty, lanes, 2046.0)
+        kv = builder.select(builder.fcmp_ordered("<", kv, low), low, kv)
+        kv = builder.select(builder.fcmp_ordered(">", kv, high), high, kv)
+        ki = builder.fptosi(kv, ity)
+        k1 = builder.ashr(ki, _constant(ity, lanes, 1))
+        k2 = builder.sub(ki, k1)
+        bias, shift = _constant(ity, lanes, 1023), _constant(ity, lanes, 52)
+        p1 = builder.bitcast(builder.shl(builder.add(k1, bias), shift), dty)
+        p2 = builder.bitcast(builder.shl(builder.add(k2, bias), shift), dty)
+        return builder.fmul(builder.fmul(xv, p1), p2)
+
+    return signature(result, x, k), codegen
+
+
 # --- functions ------------------------------------------------------------------------------------
 
 
@@ -453,8 +539,5 @@ def _unary(fn: Any, name: str, vector_intrinsic: str | None) -> Any:
 
 
 vsqrt = _unary(math.sqrt, "vsqrt", "llvm.sqrt")
-vsin = _unary(math.sin, "vsin", None)
-vcos = _unary(math.cos, "vcos", None)
 vexp = _unary(math.exp, "vexp", None)
 vlog = _unary(math.log, "vlog", None)
-vtanh = _unary(math.tanh, "vtanh", None)

@@ -19,10 +19,21 @@ slower under a parallel load. So:
 
 threadpoolctl limits the BLAS libraries loaded when the limit is set, for
 the whole process; the toolkit imports NumPy and SciPy first.
+
+A crash's result tables (a few hundred kB; a block of crashes some 6 MB)
+are larger than the size above which glibc's allocator maps fresh pages
+from the system for every array and returns them when it is freed; the
+system then zeroes each page again on its first write, which cost a third
+of the time of a block of crashes on a virtual machine (121 page faults a
+crash). :func:`reuse_freed_memory` lets the allocator keep freed memory for
+the next array instead; the ``airbag`` command, the workers of studies and
+pools, and the benchmarks call it. Only the allocator's policy changes,
+never a result.
 """
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
 import os
 import sys
@@ -33,7 +44,7 @@ from typing import Any, TypeVar
 
 from threadpoolctl import threadpool_limits
 
-__all__ = ["available_cores", "can_fork", "process_map", "single_threaded_blas", "thread_map"]
+__all__ = ["available_cores", "can_fork", "process_map", "reuse_freed_memory", "single_threaded_blas", "thread_map"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -48,6 +59,37 @@ def available_cores() -> int:
 
 def _workers(requested: int | None, jobs: int) -> int:
     return max(1, min(requested or available_cores(), jobs))
+
+
+_M_TRIM_THRESHOLD = -1
+_M_MMAP_THRESHOLD = -3
+REUSE_BELOW_BYTES = 32 * 2**20
+"""Arrays up to this size come from the reused heap (glibc's largest mmap threshold on 64 bits)."""
+KEEP_FREED_BYTES = 256 * 2**20
+"""Freed memory the process keeps for reuse before returning the rest to the system."""
+
+
+def reuse_freed_memory() -> bool:
+    """Let glibc's allocator reuse freed memory for the next arrays instead of mapping fresh pages.
+
+    Sets ``M_MMAP_THRESHOLD`` to :data:`REUSE_BELOW_BYTES` and ``M_TRIM_THRESHOLD`` to
+    :data:`KEEP_FREED_BYTES` with ``mallopt`` (see the module docstring), for the whole process and the
+    processes it forks.
+
+    Returns
+    -------
+    bool
+        Whether the allocator took the settings; False where the C library has no ``mallopt`` (not glibc)
+        or refused them: nothing changes there.
+    """
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):
+        return False
+    mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
+    return bool(mallopt(_M_MMAP_THRESHOLD, REUSE_BELOW_BYTES)) and bool(mallopt(_M_TRIM_THRESHOLD, KEEP_FREED_BYTES))
 
 
 @contextmanager
@@ -100,6 +142,7 @@ _INHERITED: tuple[Callable[[Any], Any], Sequence[Any]] | None = None
 
 def _init_process_worker() -> None:
     threadpool_limits(limits=1)
+    reuse_freed_memory()
 
 
 def _call_inherited(k: int) -> Any:

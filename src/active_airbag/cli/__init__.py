@@ -17,7 +17,7 @@ from collections.abc import Sequence
 
 from .._version import __version__
 from ..errors import AirbagError
-from ..parallel import single_threaded_blas
+from ..parallel import reuse_freed_memory, single_threaded_blas
 from . import crash, crashtests, design, studies
 from ._common import Parser
 
@@ -37,6 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``airbag`` console script."""
     args = build_parser().parse_args(argv)
+    reuse_freed_memory()  # a crash's tables from reused memory, not fresh pages (see active_airbag.parallel)
     try:
         with single_threaded_blas():  # the toolkit's matrices are small (see active_airbag.parallel)
             status = int(args.func(args))

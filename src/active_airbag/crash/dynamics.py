@@ -31,7 +31,8 @@ import math
 import numpy as np
 
 from .._compile import compiled
-from .._lanes import get, put, vcos, vmax, vmin, vsin, vsqrt, vtanh, where
+from .._lanes import get, put, vmax, vmin, vsqrt, where
+from .._vmath import vsincos, vtanh
 from .gas import gas_derivatives, signed_flux
 from .layout import Output, Param, State
 
@@ -472,7 +473,8 @@ def evaluate(
     """
     xp, tt, th = get(x, _XP), get(x, _TT), get(x, _TH)
     vp, wt, wh = get(x, _VP), get(x, _WT), get(x, _WH)
-    st, ct, sh, ch = vsin(tt), vcos(tt), vsin(th), vcos(th)
+    st, ct = vsincos(tt)
+    sh, ch = vsincos(th)
     a, b, c, rf = get(p, LA), get(p, LB), get(p, LC), get(p, RF)
     mp, mt, mh = get(p, MP), get(p, MT), get(p, MH)
     av = _pulse_accel(t, pulse_grid, pulse_a)

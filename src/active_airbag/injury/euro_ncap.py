@@ -53,7 +53,6 @@ against the protocol before a rating use.
 from __future__ import annotations
 
 import functools
-
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 

@@ -11,7 +11,10 @@ and loading them itself (about 2 s of CPU a worker).
 
 from __future__ import annotations
 
+from ..parallel import reuse_freed_memory
 from . import rows  # noqa: F401  (the runner a worker unpickles its tasks into)
+
+reuse_freed_memory()  # inherited by every worker forked from the server (see active_airbag.parallel)
 
 
 def _load_the_crash_kernels() -> None:
