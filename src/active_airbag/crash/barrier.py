@@ -63,9 +63,11 @@ def barrier_deceleration(
     top_x = 0.0
     top_f = 0.0
     unload_k = 0.0
+    per_crush = 1.0 / rail_crush  # products, not divisions, in the loop: each step waits on the last
+    per_mass = -1.0 / mass
     for i in range(n):
         if loading:
-            r = x / rail_crush
+            r = x * per_crush
             if r <= 1.0:
                 static = rail_force * r
             else:
@@ -75,7 +77,7 @@ def barrier_deceleration(
             force = static + rate_damping * v * min(r, 1.0)
         else:
             force = max(0.0, top_f - unload_k * (top_x - x))
-        a = -force / mass
+        a = force * per_mass
         acc[i] = a
         v_new = v + a * dt
         if loading and v_new <= 0.0:

@@ -824,7 +824,8 @@ def advance(
     xn = work[5]
     for j in range(substeps):
         rk4_step(t + j * h, x, h, phi_in, vent_area, p, pulse_grid, pulse_a, xn, y if j == 0 else y_work, work, y_work)
-        x[:] = xn
+        for i in range(x.shape[0]):  # a loop, not a slice assignment: no shape checks to compile
+            put(x, i, get(xn, i))
 
 
 def make_work() -> tuple[np.ndarray, np.ndarray]:
@@ -1008,7 +1009,8 @@ def run_open_loop_block(
     dx = np.empty_like(x0)
     x = x0.copy()
     _scatter(x, states, 0)
-    failed[:] = -1
+    for lane in range(lanes):
+        failed[lane, 0] = failed[lane, 1] = -1
     alive = lanes
     for k in range(n):
         advance(k * dt, x, dt, substeps, get(phi_table, k), get(vent_table, k), p, pulse_grid, pulse_a, y, work, y_work)
@@ -1016,7 +1018,8 @@ def run_open_loop_block(
         for lane in range(lanes):
             step = failed[lane, 0]
             if step >= 0:
-                x[:, lane] = states[lane, step]
+                for i in range(x.shape[0]):
+                    x[i, lane] = states[lane, step, i]
             else:
                 bad = _check_lane(x, lane, limits)
                 if bad >= 0:

@@ -203,6 +203,15 @@ def _inverse3(m: np.ndarray, out: np.ndarray) -> bool:
 
 
 @compiled()
+def _finite(v: np.ndarray) -> bool:  # pragma: no cover - compiled
+    """Whether every element of ``v`` is finite (a loop: numpy's array functions compile some seconds longer)."""
+    for value in v:
+        if not math.isfinite(value):
+            return False
+    return True
+
+
+@compiled()
 def ekf_update(
     t: float,
     x: np.ndarray,
@@ -277,9 +286,11 @@ def ekf_update(
             s_mat[a, b] = acc
         innovation[a] = z[a] - h0[a]
     s_inv = np.empty((N_MEAS, N_MEAS))
-    if not (_inverse3(s_mat, s_inv) and np.all(np.isfinite(innovation))):
-        innovation[:] = np.nan
-        y[:] = np.nan
+    if not (_inverse3(s_mat, s_inv) and _finite(innovation)):
+        for j in range(innovation.size):  # loops, not slices: no shape checks to compile
+            innovation[j] = np.nan
+        for j in range(y.size):
+            y[j] = np.nan
         return np.nan  # the filter is lost (its model left the physical range): no estimate from here on
     gain = np.zeros((n, N_MEAS))
     for i in range(n):
@@ -353,7 +364,8 @@ def ekf_predict(
     jac = np.empty((n, n))
     xp = np.empty(n)
     for i in range(n):
-        xp[:] = base
+        for j in range(n):
+            xp[j] = base[j]
         step = 1.0e-6 * max(abs(base[i]), _STEP_SCALE[i])
         xp[i] += step
         dynamics.advance(t, xp, dt, substeps, phi, vent, p, grid, table, y, work, y_work)

@@ -108,19 +108,21 @@ def hic_search(t: np.ndarray, a: np.ndarray, window: float) -> tuple[float, int,
         cum[k] = cum[k - 1] + 0.5 * (a[k] + a[k - 1]) * (t[k] - t[k - 1])
     jmax = np.empty(n, dtype=np.int64)
     j = 0
+    span = 1
     for i in range(n):
         if j < i:
             j = i
         while j + 1 < n and t[j + 1] - t[i] <= window:
             j += 1
         jmax[i] = j
+        span = max(span, j - i + 1)
     # Sparse table of range maxima: level L holds max(a[k], ..., a[k + 2^L - 1]).
-    span = int(np.max(jmax - np.arange(n))) + 1
     levels = 1
     while (1 << levels) <= span:
         levels += 1
     table = np.empty((levels, n))
-    table[0, :] = a
+    for k in range(n):  # loops, not array expressions: no shape checks to compile
+        table[0, k] = a[k]
     for lev in range(1, levels):
         half = 1 << (lev - 1)
         for k in range(n):

@@ -122,21 +122,21 @@ def nij(
         if fx.shape != t.shape:
             raise ParameterError(f"nij: shear_force_n has shape {fx.shape}, expected {t.shape}")
         my = my - condyle_offset_m * fx
-    if not (np.all(np.isfinite(fz)) and np.all(np.isfinite(my))):
+    if not (np.isfinite(fz).all() and np.isfinite(my).all()):
         raise ParameterError("nij: force and moment must be finite")
     c = intercepts
     tension, flexion = fz >= 0.0, my >= 0.0
-    parts = {
-        "tension-flexion": (tension & flexion, fz / c.tension_n + my / c.flexion_nm),
-        "tension-extension": (tension & ~flexion, fz / c.tension_n - my / c.extension_nm),
-        "compression-flexion": (~tension & flexion, -fz / c.compression_n + my / c.flexion_nm),
-        "compression-extension": (~tension & ~flexion, -fz / c.compression_n - my / c.extension_nm),
-    }
+    # every sample in its own combination: F_z / F_zc + M_y / M_yc with the critical values of its signs
+    # (F_z / -F_zc is -F_z / F_zc exactly, so each combination's values are those of its formula)
+    values = fz / np.where(tension, c.tension_n, -c.compression_n) + my / np.where(
+        flexion, c.flexion_nm, -c.extension_nm
+    )
+    combination = np.where(tension, 0, 2) + np.where(flexion, 0, 1)  # the index in COMBINATIONS
     maxima: dict[str, float] = {}
     best, best_name, best_k = -1.0, COMBINATIONS[0], 0
-    for name in COMBINATIONS:
-        where, values = parts[name]
-        if not np.any(where):
+    for index, name in enumerate(COMBINATIONS):
+        where = combination == index
+        if not where.any():
             maxima[name] = 0.0
             continue
         masked = np.where(where, values, -np.inf)

@@ -60,7 +60,8 @@ def _run(
     y = np.empty(outputs.shape[1])
     dx = np.empty(x0.shape[0])
     x = x0.copy()
-    states[0, :] = x
+    for i in range(x.shape[0]):  # loops, not slice assignments: no shape checks to compile
+        states[0, i] = x[i]
     held_phi, held_vent = drive[0][0], drive[1][0]
     for k in range(n):
         tk = t[k]
@@ -76,7 +77,8 @@ def _run(
             break
         dynamics.advance(tk, x, dt, substeps, u_phi, u_vent, p, pulse_grid, pulse_a, outputs[k], work, y_work)
         loop_predict(tk, u_vent, config, blocks, loop_states, cov, ints)
-        states[k + 1, :] = x
+        for i in range(x.shape[0]):
+            states[k + 1, i] = x[i]
         bad = dynamics.check_state(x, limits)
         if bad >= 0:
             return k + 1, bad
