@@ -54,6 +54,10 @@ reuses freed memory as the toolkit's own processes do
   with it (median of the ratios);
 * ``sweep_vs_two_cores``: ``sweep_crashes_per_s`` / (2 / ``baseline_simulation_ms``),
   the share of two cores' scalar crash rate the study reaches;
+  ``sweep_baseline_simulation_ms``: the baseline crash timed again just
+  before and after the study (the mean; a shared virtual machine's speed
+  drifts by up to 2x over the minutes between the first figure and the
+  study), and ``sweep_vs_two_cores_adjacent``: the same share with it;
 * ``bound_run_ms``: one run of the achievable bound's search (a schedule
   through the finite default actuators, the compiled crash, HIC36 and the
   wheel forces), median, and ``bound_run_vs_crash`` = that /
@@ -248,7 +252,10 @@ def main() -> int:
                 [sys.executable, "-m", "active_airbag", *command], check=True, env=env, stdout=subprocess.DEVNULL
             )
             after_compile.append(time.perf_counter() - t0)
+    around = [_median_ms(model.simulate, args.repeat)]
     sweep = _sweep(args.repeat)
+    around.append(_median_ms(model.simulate, args.repeat))
+    adjacent_ms = statistics.mean(around)
     bound_ms = _bound_run_ms(args.repeat)
     figures = {
         "baseline_simulation_ms": round(sim_ms, 3),
@@ -271,6 +278,8 @@ def main() -> int:
         "reproduce_no_figures_s": round(runs[2], 2),
         **sweep,
         "sweep_vs_two_cores": round(sweep["sweep_crashes_per_s"] * sim_ms / 2e3, 3),
+        "sweep_baseline_simulation_ms": round(adjacent_ms, 3),
+        "sweep_vs_two_cores_adjacent": round(sweep["sweep_crashes_per_s"] * adjacent_ms / 2e3, 3),
         "batch_crashes_per_s_per_core": round(BATCH_SIZE / batch_ms * 1e3, 1),
         "batch_size": BATCH_SIZE,
         "batch_lanes": LANES,

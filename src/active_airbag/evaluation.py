@@ -134,7 +134,7 @@ def strikes(result: SimulationResult) -> dict[str, Strike | None]:
     out: dict[str, Strike | None] = {}
     for region, (force_channel, speed_channel, bag_channel) in _STRIKE_CHANNELS.items():
         force = result.output(force_channel)
-        if not np.all(np.isfinite(force)):
+        if not result.has_output(force_channel):
             out[region] = None
             continue
         hard = np.nonzero(force > STRIKE_FORCE_N)[0]
@@ -328,9 +328,9 @@ class InjuryTable:
 
 def _peak(result: SimulationResult, channel: Output, sign: float = 1.0) -> float | None:
     """Largest ``sign * channel``, or None where the plant does not provide it."""
-    y = result.output(channel)
-    if not np.isfinite(y).all():
+    if not result.has_output(channel):
         return None
+    y = result.output(channel)
     return float(y.max() if sign > 0.0 else (sign * y).max())
 
 
@@ -374,7 +374,7 @@ def injury_table(result: SimulationResult, *, struck: dict[str, Strike | None] |
     tension = _peak(result, Output.NECK_TENSION)
     compression = _peak(result, Output.NECK_TENSION, -1.0)
     moment = result.output(Output.NECK_CONDYLE_MOMENT)
-    neck_ok = tension is not None and bool(np.all(np.isfinite(moment)))
+    neck_ok = tension is not None and result.has_output(Output.NECK_CONDYLE_MOMENT)
     n = nij(t, result.output(Output.NECK_TENSION), moment, limits.nij_intercepts) if neck_ok else None
     knee = _peak(result, Output.KNEE_FORCE)
     deflection = _peak(result, Output.CHEST_DEFLECTION)
@@ -388,7 +388,7 @@ def injury_table(result: SimulationResult, *, struck: dict[str, Strike | None] |
         neck_tension_n=None if tension is None else max(tension, 0.0),
         neck_compression_n=None if compression is None else max(compression, 0.0),
         neck_moment_nm=float(np.max(np.abs(moment))) if neck_ok else None,
-        neck_shear_n=float(np.max(np.abs(shear))) if np.all(np.isfinite(shear)) else None,
+        neck_shear_n=float(np.max(np.abs(shear))) if result.has_output(Output.NECK_SHEAR) else None,
         neck_extension_nm=float(max(np.max(-moment), 0.0)) if neck_ok else None,
         nij=None if n is None else n.value,
         nij_combination=None if n is None else n.combination,
@@ -496,8 +496,7 @@ def euro_ncap_of(
         return None
 
     def channel(which: Output, transform: Callable[[np.ndarray], np.ndarray]) -> np.ndarray | None:
-        y = result.output(which)
-        return transform(y) if np.isfinite(y).all() else None
+        return transform(result.output(which)) if result.has_output(which) else None
 
     head = np.abs(result.head_accel_mps2)
     moment = channel(Output.NECK_CONDYLE_MOMENT, lambda m: np.maximum(-m, 0.0))

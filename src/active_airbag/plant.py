@@ -24,6 +24,7 @@ The measured signals are named by :class:`~active_airbag.crash.layout.Output`
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
@@ -209,6 +210,14 @@ class SimulationResult:
     def output(self, which: Output) -> FloatArray:
         """One output's time history."""
         return self.outputs[:, int(which)]
+
+    @functools.cached_property
+    def _finite_columns(self) -> NDArray[np.bool_]:
+        return np.isfinite(self.outputs).all(axis=0)  # once per result: the summary asks of each channel
+
+    def has_output(self, which: Output) -> bool:
+        """Whether ``which`` is finite at every instant (a plant that lacks a channel gives it as NaN)."""
+        return bool(self._finite_columns[int(which)])
 
     def state(self, which: int) -> FloatArray:
         """One state's time history (the embedded model only; ``which`` a :class:`~.crash.layout.State`)."""

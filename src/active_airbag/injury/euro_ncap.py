@@ -139,6 +139,10 @@ class Scale:
             return _points(level, self.higher[0], self.lower[0]), capped, level
         grid, higher, lower, capping = _limits_on(self, dt_s)
         levels = exceedance_levels(channel, dt_s, grid)
+        if len(self.durations_s) == 1:  # one level (the head's 3 ms): scored in floats
+            level = float(levels[0])
+            capped = self.capping is not None and level > self.capping[0]
+            return _points(level, self.higher[0], self.lower[0]), capped, level
         span = lower - higher
         with np.errstate(divide="ignore", invalid="ignore"):
             slide = np.where(span > 0.0, FULL_POINTS * (lower - levels) / span, 0.0)  # a step where they meet

@@ -26,6 +26,7 @@ from typing import Any
 
 from .._version import __version__
 from ..errors import ParameterError
+from ..parallel import KEEP_FREED_BYTES, REUSE_BELOW_BYTES
 from .rows import run_batch, run_key_of_point, schema
 from .spec import RunPoint, StudySpec, study_points, with_controllers
 from .store import StudyStore
@@ -175,15 +176,17 @@ here, taken from the runs while a study is on. The memory limit is still
 checked every second; nothing else reads these (no dashboard)."""
 
 
-WORKER_MALLOC = {"MALLOC_TRIM_THRESHOLD_": 1 << 28, "MALLOC_MMAP_THRESHOLD_": 1 << 25}
-"""glibc's malloc settings of the local cluster's workers.
+WORKER_MALLOC = {"MALLOC_TRIM_THRESHOLD_": KEEP_FREED_BYTES, "MALLOC_MMAP_THRESHOLD_": REUSE_BELOW_BYTES}
+"""glibc's malloc settings of the local cluster's workers, in their environment: those of
+:func:`~active_airbag.parallel.reuse_freed_memory`.
 
 Dask's default (``MALLOC_TRIM_THRESHOLD_`` = 64 KiB, which also turns off
 glibc's dynamic mmap threshold) returns memory to the system after almost
 every run, and a run's state and output tables (200-300 KiB) then come from
 fresh mmap'ed pages each time: measured, a study run costs 3.44 ms instead of
-2.92 ms. A high trim threshold with a 32 MiB mmap threshold keeps them on the
-heap (2.87 ms); a worker holds a few MiB, so nothing is lost. Workers of an
+2.92 ms. A worker forked from the fork server inherits its allocator instead
+of reading the environment, so the server calls
+:func:`~active_airbag.parallel.reuse_freed_memory` itself. Workers of an
 external cluster keep their own settings (docs/envelope.md)."""
 
 
