@@ -31,7 +31,11 @@ reuses freed memory as the toolkit's own processes do
 * ``import_injury_s``: ``python -c "import active_airbag.injury"`` in a fresh
   process, median of three;
 * ``reproduce_cold_s``: ``airbag reproduce`` in a fresh process with an empty
-  numba cache (compilation included);
+  numba cache (compilation included), the default controller designs kept
+  from a reproduce before it (they live beside numba's cache, in the user
+  cache folder), and ``reproduce_cold_designs_s``: the same with nothing kept
+  (``ACTIVE_AIRBAG_KEEP_RESULTS=0``: the designs computed too), a new
+  machine's first run without ``airbag compile``;
 * ``compile_cold_s``: ``airbag compile`` (every kernel, in parallel processes)
   in a fresh process with another empty numba cache, and
   ``reproduce_after_compile_s``: the first ``airbag reproduce`` after it (the
@@ -75,6 +79,7 @@ import sys
 import tempfile
 import time
 
+from active_airbag._kept import KEEP_RESULTS_ENV as KEEP
 from active_airbag._lanes import LANES
 from active_airbag.crash import CrashModel
 from active_airbag.evaluation import summarize
@@ -233,17 +238,24 @@ def main() -> int:
         subprocess.run([sys.executable, "-c", "import active_airbag.injury"], check=True)
         import_runs.append(time.perf_counter() - t0)
     with tempfile.TemporaryDirectory() as tmp:
-        env = {**os.environ, "NUMBA_CACHE_DIR": os.path.join(tmp, "numba-cache")}
-        runs = []
-        for i, extra in enumerate(([], [], ["--no-figures"])):
+
+        def reproduce_s(out: str, *extra: str, **environ: str) -> float:
             t0 = time.perf_counter()
             subprocess.run(
-                [sys.executable, "-m", "active_airbag", "reproduce", "--out", os.path.join(tmp, f"r{i}"), *extra],
+                [sys.executable, "-m", "active_airbag", "reproduce", "--out", os.path.join(tmp, out), *extra],
                 check=True,
-                env=env,
+                env={**os.environ, **environ},
                 stdout=subprocess.DEVNULL,
             )
-            runs.append(time.perf_counter() - t0)
+            return time.perf_counter() - t0
+
+        reproduce_s("prime")  # the user's compiled cache: keeps the default designs for the cold runs
+        cache = os.path.join(tmp, "numba-cache")
+        runs = [
+            reproduce_s(f"r{i}", *extra, NUMBA_CACHE_DIR=cache) for i, extra in enumerate(([], [], ["--no-figures"]))
+        ]
+        designs_s = reproduce_s("r-designs", NUMBA_CACHE_DIR=os.path.join(tmp, "numba-cache-bare"), **{KEEP: "0"})
+        env = {**os.environ}
         env["NUMBA_CACHE_DIR"] = os.path.join(tmp, "numba-cache-compiled")
         after_compile = []
         for command in (["compile", "--quiet"], ["reproduce", "--out", os.path.join(tmp, "r3")]):
@@ -272,6 +284,7 @@ def main() -> int:
         "identify_load_ratio": round(identify_loaded_s / identify_s, 2),
         "import_injury_s": round(statistics.median(import_runs), 3),
         "reproduce_cold_s": round(runs[0], 2),
+        "reproduce_cold_designs_s": round(designs_s, 2),
         "compile_cold_s": round(after_compile[0], 2),
         "reproduce_after_compile_s": round(after_compile[1], 2),
         "reproduce_warm_s": round(runs[1], 2),
