@@ -65,7 +65,11 @@ reuses freed memory as the toolkit's own processes do
 * ``bound_run_ms``: one run of the achievable bound's search (a schedule
   through the finite default actuators, the compiled crash, HIC36 and the
   wheel forces), median, and ``bound_run_vs_crash`` = that /
-  ``baseline_simulation_ms`` (the search's overhead on the crash).
+  ``baseline_simulation_ms`` (the search's overhead on the crash);
+  ``bound_generation_run_ms``: a run of the search within one CMA-ES
+  generation (its default population on the bound's 28 knot values, the
+  candidates in blocks of crashes: :meth:`BoundProblem.costs`), median per
+  run, and ``bound_generation_vs_alone`` = ``bound_run_ms`` / that.
 """
 
 from __future__ import annotations
@@ -168,10 +172,12 @@ def _batch(model: CrashModel, repeat: int) -> tuple[float, float]:
     return statistics.median(times) * 1e3, statistics.median(ratios)
 
 
-def _bound_run_ms(repeat: int) -> float:
-    """One cost evaluation of the bound's search on the baseline with the finite default actuators."""
+def _bound_run_ms(repeat: int) -> tuple[float, float]:
+    """One cost evaluation of the bound's search on the baseline with the finite default actuators [ms],
+    alone and within a CMA-ES generation (per run)."""
     import dataclasses
 
+    import cma
     import numpy as np
 
     from active_airbag.crash.actuators import ActuatorParams
@@ -179,9 +185,14 @@ def _bound_run_ms(repeat: int) -> float:
 
     model = CrashModel(dataclasses.replace(get_scenario(DEFAULT_SCENARIO), actuators=ActuatorParams(ideal=False)))
     problem = BoundProblem(model, BoundOptions())
-    x = np.random.default_rng(0).uniform(0.0, 1.0, problem.dimension)
+    rng = np.random.default_rng(0)
+    x = rng.uniform(0.0, 1.0, problem.dimension)
+    population = cma.CMAEvolutionStrategy(problem.conventional_point(), 0.2, {"verbose": -9}).popsize
+    xs = list(rng.uniform(0.0, 1.0, (population, problem.dimension)))
     problem.cost(x)  # compile (or load the cache)
-    return _median_ms(lambda: problem.cost(x), 20 * repeat)
+    problem.costs(xs, blocks=True)
+    alone = _median_ms(lambda: problem.cost(x), 20 * repeat)
+    return alone, _median_ms(lambda: problem.costs(xs, blocks=True), 2 * repeat) / population
 
 
 def main() -> int:
@@ -268,7 +279,7 @@ def main() -> int:
     sweep = _sweep(args.repeat)
     around.append(_median_ms(model.simulate, args.repeat))
     adjacent_ms = statistics.mean(around)
-    bound_ms = _bound_run_ms(args.repeat)
+    bound_ms, generation_ms = _bound_run_ms(args.repeat)
     figures = {
         "baseline_simulation_ms": round(sim_ms, 3),
         "step_ns": round(sim_ms * 1e6 / steps, 1),
@@ -299,6 +310,8 @@ def main() -> int:
         "batch_vs_scalar": round(batch_ratio, 2),
         "bound_run_ms": round(bound_ms, 3),
         "bound_run_vs_crash": round(bound_ms / sim_ms, 2),
+        "bound_generation_run_ms": round(generation_ms, 3),
+        "bound_generation_vs_alone": round(bound_ms / generation_ms, 2),
     }
     if args.json:
         print(json.dumps(figures))

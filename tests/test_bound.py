@@ -56,6 +56,25 @@ def test_the_schedule_is_linear_between_knots_and_held_after_the_last(finite_mod
     assert problem.cost(x) == problem.cost_of(problem.run(x))  # the search's compiled path is the crash's
 
 
+def test_a_generation_in_blocks_costs_what_its_points_cost_one_by_one(finite_model):
+    """Blocks of crashes (and a remainder run alone) give the same costs, count, progress and best point."""
+    told: dict[bool, list[int]] = {True: [], False: []}
+    a, b = (
+        BoundProblem(finite_model, BoundOptions(evaluations=20), lambda done, total, k=kind: told[k].append(done))
+        for kind in (True, False)
+    )
+    rng = np.random.default_rng(11)
+    xs = list(rng.uniform(-0.3, 1.3, (8 + 8 + 2, a.dimension)))  # two blocks, two left over; some outside [0, 1]
+    in_blocks = a.costs(xs, blocks=True)
+    assert in_blocks == b.costs(xs, blocks=False)
+    assert len(set(in_blocks)) == len(xs)  # every point ran its own crash (no lane repeated another's)
+    assert a.evaluations == b.evaluations == len(xs) and a.best_cost == b.best_cost == min(in_blocks)
+    np.testing.assert_array_equal(a.best_x, np.clip(xs[int(np.argmin(in_blocks))], 0.0, 1.0))
+    np.testing.assert_array_equal(a.best_x, b.best_x)
+    assert a.costs(xs[:4], blocks=True) == b.costs(xs[:4], blocks=False)
+    assert told[True] == told[False] == [20]  # the progress at the 20th run, in a block as alone
+
+
 def test_two_independent_optimisers_find_the_same_bound_far_below_the_conventional_airbag(finite_model, tmp_path):
     small = {"knot_interval_s": 0.03, "last_knot_s": 0.095}
     cma_bound = achievable_bound(finite_model, BoundOptions(**small, evaluations=300))

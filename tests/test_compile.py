@@ -162,6 +162,7 @@ def test_compile_kernels_reaches_every_kernel_the_toolkit_calls_from_python():
         period.loop_period,
         period.loop_predict,
         dynamics.run_open_loop,
+        dynamics.run_open_loop_block,
         dynamics.advance,
         dynamics.evaluate,
         dynamics.check_state,
@@ -182,6 +183,9 @@ def test_compile_kernels_reaches_every_kernel_the_toolkit_calls_from_python():
 
     assert all(is_cached(name) for name in report.seconds)  # each group's kernel is in the cache
     assert report.uncached == ()
+    from active_airbag._compile import in_cache, is_ready
+
+    assert all(in_cache(k) and is_ready(k) for k in entry_points)
 
 
 def test_a_group_the_cache_does_not_keep_is_named(monkeypatch, capsys):

@@ -60,6 +60,8 @@ __all__ = [
     "STALE_AFTER_S",
     "cache_dir",
     "compiled",
+    "in_cache",
+    "is_ready",
     "prune_stale_caches",
     "source_digest",
     "toolkit_cache_folder",
@@ -205,6 +207,23 @@ def compiled(*, nogil: bool = False, inline: bool = False) -> Callable[[F], F]:
                 config.CACHE_DIR = ""
 
     return decorate
+
+
+def in_cache(kernel: Any) -> bool | None:
+    """Whether numba's file cache holds ``kernel``'s machine code (its index file exists).
+
+    None where that cannot be told (a numba without the file cache this reads, or caching off).
+    """
+    try:
+        index = kernel._cache._cache_file._index_path
+    except AttributeError:
+        return None
+    return bool(os.path.exists(index))
+
+
+def is_ready(kernel: Any) -> bool:
+    """Whether ``kernel`` runs without compiling: compiled in this process, or its machine code in the cache."""
+    return bool(kernel.signatures) or bool(in_cache(kernel))
 
 
 def compile_for(kernel: Any, args: Sequence[Any]) -> None:

@@ -23,7 +23,6 @@ runs it once after installing.
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -31,6 +30,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ._compile import in_cache
 from .errors import ParameterError
 from .parallel import available_cores, process_map
 
@@ -167,11 +167,8 @@ def is_cached(group: str) -> bool:
 
     module, name = _WITNESS[group]
     kernel = getattr(importlib.import_module(module), name)
-    try:
-        index = kernel._cache._cache_file._index_path
-    except AttributeError:
-        return True
-    return os.path.exists(index)
+    cached = in_cache(kernel)
+    return True if cached is None else cached
 
 
 @dataclass(frozen=True)

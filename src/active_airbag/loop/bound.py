@@ -24,7 +24,8 @@ finds that schedule by optimisation through the loop's own semantics:
   strikes or bottoms out; a run that diverges costs ``DIVERGED_COST``.
 
 The optimiser is CMA-ES (the ``cma`` package; bounded, seeded) started from
-the conventional airbag's inputs at the knots, or SciPy's differential
+the conventional airbag's inputs at the knots, each generation's candidates
+run together in blocks of crashes (:meth:`BoundProblem.costs`), or SciPy's differential
 evolution with a local polish (Powell's method) as an independent check. The bound is an
 upper estimate of the true infimum (a finite search over a finite
 parameterisation); two independent optimisers agreeing is the evidence
@@ -36,17 +37,20 @@ from __future__ import annotations
 import contextlib
 import csv
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
+from .._compile import is_ready
+from .._lanes import LANES
 from .._validation import bounded, validate
 from ..controllers.design import DEFAULT_INPUT_LIMITS
 from ..crash.actuators import ActuatorParams, actuate
-from ..crash.dynamics import STATE_LIMITS, run_open_loop
+from ..crash.batch import BLOCK_FROM
+from ..crash.dynamics import STATE_LIMITS, run_open_loop, run_open_loop_block
 from ..crash.layout import State
 from ..crash.model import CrashModel, initial_state
 from ..errors import ParameterError
@@ -125,6 +129,20 @@ class BoundOptions:
         return self.start_s + self.knot_interval_s * np.arange(n + 1)
 
 
+@dataclass(frozen=True)
+class _BlockBuffers:
+    """A block's inputs and tables (:meth:`BoundProblem.costs`): the crash in every lane, each lane's commands."""
+
+    x0: FloatArray
+    p: FloatArray
+    pulse_a: FloatArray
+    phi: FloatArray
+    vent: FloatArray
+    states: FloatArray
+    outputs: FloatArray
+    failed: NDArray[np.int64]
+
+
 class BoundProblem:
     """The bound's search space and cost on one crash (module docstring).
 
@@ -165,6 +183,7 @@ class BoundProblem:
         self._x0 = initial_state(model.scenario)
         self._states, self._outputs = np.empty((n, len(State))), np.empty((n, len(Output)))
         self._phi, self._vent = np.empty(n - 1), np.empty(n - 1)
+        self._block: _BlockBuffers | None = None
         self.evaluations = 0
         self.best_x: FloatArray = self.conventional_point()
         self.best_cost = math.inf
@@ -216,15 +235,21 @@ class BoundProblem:
         """HIC36 plus the wheel force above the allowed one [N] (module docstring)."""
         return self._cost_of_outputs(result.time_s, result.outputs)
 
+    def _record(self, x: FloatArray, c: float) -> float:
+        """Count the run of the (clipped) point ``x`` of cost ``c``, tell the progress, keep the best."""
+        self.evaluations += 1
+        if self._progress is not None and (self.evaluations % 50 == 0 or self.evaluations == self.options.evaluations):
+            self._progress(min(self.evaluations, self.options.evaluations), self.options.evaluations)
+        if c < self.best_cost:
+            self.best_x, self.best_cost = x.copy(), c
+        return c
+
     def cost(self, x: FloatArray) -> float:
         """The cost of the point ``x``; ``DIVERGED_COST`` where its run diverges. The best point is kept.
 
         The crash runs compiled into the problem's own buffers (the same
         kernel as :meth:`run`, without building a result).
         """
-        self.evaluations += 1
-        if self._progress is not None and (self.evaluations % 50 == 0 or self.evaluations == self.options.evaluations):
-            self._progress(min(self.evaluations, self.options.evaluations), self.options.evaluations)
         x = np.clip(np.asarray(x, dtype=float), 0.0, 1.0)
         phi, vent = self._actuated(x)
         model, sim = self.model, self.model.scenario.simulation
@@ -242,10 +267,76 @@ class BoundProblem:
             self._states,
             self._outputs,
         )
-        c = DIVERGED_COST if bad >= 0 else self._cost_of_outputs(self.time_s, self._outputs)
-        if c < self.best_cost:
-            self.best_x, self.best_cost = x.copy(), c
-        return c
+        return self._record(x, DIVERGED_COST if bad >= 0 else self._cost_of_outputs(self.time_s, self._outputs))
+
+    def costs(self, xs: Sequence[FloatArray], *, blocks: bool | None = None) -> list[float]:
+        """:meth:`cost` of each point of ``xs``, in order, the runs advanced in blocks of crashes.
+
+        The points' crashes go through :func:`~active_airbag.crash.dynamics.run_open_loop_block`,
+        :data:`~active_airbag._lanes.LANES` at a time (fewer than
+        :data:`~active_airbag.crash.batch.BLOCK_FROM` left over run one by
+        one); each run is bit-identical to its run alone, so the costs, the
+        count, the progress and the best point are those of calling
+        :meth:`cost` on each point in turn. Where the block kernel is not
+        compiled yet (``blocks`` None: neither in this process nor in the
+        cache; ``airbag compile`` puts it there), the points run one by one:
+        compiling it costs as long as some 5000 runs alone.
+
+        Parameters
+        ----------
+        xs : sequence of ndarray
+            The points.
+        blocks : bool, optional
+            Run in blocks (True), one by one (False), or where the block kernel is ready (None).
+        """
+        use_blocks = is_ready(run_open_loop_block) if blocks is None else blocks
+        out: list[float] = []
+        for start in range(0, len(xs), LANES):
+            chunk = [np.clip(np.asarray(x, dtype=float), 0.0, 1.0) for x in xs[start : start + LANES]]
+            if not use_blocks or len(chunk) < BLOCK_FROM:
+                out += [self.cost(x) for x in chunk]
+            else:
+                out += [self._record(x, c) for x, c in zip(chunk, self._block_costs(chunk), strict=True)]
+        return out
+
+    def _block_costs(self, chunk: Sequence[FloatArray]) -> list[float]:
+        """The costs of up to ``LANES`` clipped points, their crashes in one block (the last one pads it)."""
+        if self._block is None:
+            model = self.model
+            n = self.time_s.size
+            self._block = _BlockBuffers(
+                x0=np.ascontiguousarray(np.repeat(self._x0[:, None], LANES, axis=1)),
+                p=np.ascontiguousarray(np.repeat(model.params[:, None], LANES, axis=1)),
+                pulse_a=np.ascontiguousarray(np.repeat(model.pulse_table[1][:, None], LANES, axis=1)),
+                phi=np.empty((n - 1, LANES)),
+                vent=np.empty((n - 1, LANES)),
+                states=np.empty((LANES, n, len(State))),
+                outputs=np.empty((LANES, n, len(Output))),
+                failed=np.empty((LANES, 2), dtype=np.int64),
+            )
+        b = self._block
+        for lane in range(LANES):
+            phi, vent = self._actuated(chunk[min(lane, len(chunk) - 1)])
+            b.phi[:, lane], b.vent[:, lane] = phi, vent
+        sim = self.model.scenario.simulation
+        run_open_loop_block(
+            b.x0,
+            sim.control_dt_s,
+            sim.substeps,
+            b.phi,
+            b.vent,
+            b.p,
+            self.model.pulse_table[0],
+            b.pulse_a,
+            STATE_LIMITS,
+            b.states,
+            b.outputs,
+            b.failed,
+        )
+        return [
+            DIVERGED_COST if b.failed[lane, 0] >= 0 else self._cost_of_outputs(self.time_s, b.outputs[lane])
+            for lane in range(len(chunk))
+        ]
 
     def conventional_point(self) -> FloatArray:
         """The conventional airbag's inputs at the knots, as a point (clipped to the limits)."""
@@ -362,7 +453,7 @@ def _search_cma(problem: BoundProblem, options: BoundOptions) -> None:
     es = cma.CMAEvolutionStrategy(x0, 0.2, settings)
     while not es.stop():
         xs = es.ask()
-        es.tell(xs, [problem.cost(x) for x in xs])
+        es.tell(xs, problem.costs(xs))
 
 
 def _search_de(problem: BoundProblem, options: BoundOptions) -> None:
