@@ -461,7 +461,7 @@ vfloor = _rounding("floor", "The largest integer not above, as a float; lane by 
 
 
 @intrinsic
-def scale2(typingctx: Any, x: Any, k: Any) -> Any:
+def _scale2(typingctx: Any, x: Any, k: Any) -> Any:
     """``x * 2**k`` for an integer-valued ``k`` (a float) in [-2044, 2046], by two exact powers of two.
 
     ``k`` outside is clamped to it and NaN taken as 0, so that no lane converts an undefined value.
@@ -492,6 +492,9 @@ def scale2(typingctx: Any, x: Any, k: Any) -> Any:
         return builder.fmul(builder.fmul(xv, p1), p2)
 
     return signature(result, x, k), codegen
+
+
+scale2: Any = _scale2  # the intrinsic, called as scale2(x, k) in compiled code
 
 
 # --- functions ------------------------------------------------------------------------------------

@@ -213,7 +213,7 @@ class SimulationResult:
 
     @functools.cached_property
     def _finite_columns(self) -> NDArray[np.bool_]:
-        return np.isfinite(self.outputs).all(axis=0)  # once per result: the summary asks of each channel
+        return np.asarray(np.isfinite(self.outputs).all(axis=0))  # once per result: the summary asks of each channel
 
     def has_output(self, which: Output) -> bool:
         """Whether ``which`` is finite at every instant (a plant that lacks a channel gives it as NaN)."""
