@@ -62,6 +62,14 @@ reuses freed memory as the toolkit's own processes do
   before and after the study (the mean; a shared virtual machine's speed
   drifts by up to 2x over the minutes between the first figure and the
   study), and ``sweep_vs_two_cores_adjacent``: the same share with it;
+* ``two_process_crashes_per_s``: the baseline crash run one by one in two
+  processes at once (``TWO_PROCESS_CRASHES`` each, started together), crashes
+  per second of wall time: what two cores of this machine really give when
+  both are busy (a shared virtual machine's two cores may share one physical
+  core's units); ``two_process_vs_two_cores`` = that / (2 /
+  ``sweep_baseline_simulation_ms``), and ``sweep_vs_two_processes`` =
+  ``sweep_crashes_per_s`` / that (the study against the scalar crash on the
+  same two busy cores);
 * ``bound_run_ms``: one run of the achievable bound's search (a schedule
   through the finite default actuators, the compiled crash, HIC36 and the
   wheel forces), median, and ``bound_run_vs_crash`` = that /
@@ -82,6 +90,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from typing import Any
 
 from active_airbag._kept import KEEP_RESULTS_ENV as KEEP
 from active_airbag._lanes import LANES
@@ -170,6 +179,37 @@ def _batch(model: CrashModel, repeat: int) -> tuple[float, float]:
         times.append(t1 - t0)
         ratios.append((t2 - t1) / (t1 - t0))
     return statistics.median(times) * 1e3, statistics.median(ratios)
+
+
+TWO_PROCESS_CRASHES = 400
+"""Baseline crashes each of the two processes of ``two_process_crashes_per_s`` runs."""
+
+
+def _crashes_in_step(barrier: Any, queue: Any) -> None:
+    """One of the two processes: warm up, wait for the other, run ``TWO_PROCESS_CRASHES`` crashes, report [s]."""
+    model = CrashModel(get_scenario(DEFAULT_SCENARIO))
+    for _ in range(20):
+        model.simulate()
+    barrier.wait()
+    t0 = time.perf_counter()
+    for _ in range(TWO_PROCESS_CRASHES):
+        model.simulate()
+    queue.put(time.perf_counter() - t0)
+
+
+def _two_processes() -> float:
+    """The baseline crash's rate on two processes busy at once [crashes/s]."""
+    import multiprocessing
+
+    context = multiprocessing.get_context("spawn")  # fresh processes, as a study's workers
+    barrier, queue = context.Barrier(2), context.Queue()
+    procs = [context.Process(target=_crashes_in_step, args=(barrier, queue)) for _ in range(2)]
+    for proc in procs:
+        proc.start()
+    elapsed = [queue.get() for _ in procs]
+    for proc in procs:
+        proc.join()
+    return 2 * TWO_PROCESS_CRASHES / max(elapsed)
 
 
 def _bound_run_ms(repeat: int) -> tuple[float, float]:
@@ -277,6 +317,7 @@ def main() -> int:
             after_compile.append(time.perf_counter() - t0)
     around = [_median_ms(model.simulate, args.repeat)]
     sweep = _sweep(args.repeat)
+    two_process = _two_processes()
     around.append(_median_ms(model.simulate, args.repeat))
     adjacent_ms = statistics.mean(around)
     bound_ms, generation_ms = _bound_run_ms(args.repeat)
@@ -304,6 +345,9 @@ def main() -> int:
         "sweep_vs_two_cores": round(sweep["sweep_crashes_per_s"] * sim_ms / 2e3, 3),
         "sweep_baseline_simulation_ms": round(adjacent_ms, 3),
         "sweep_vs_two_cores_adjacent": round(sweep["sweep_crashes_per_s"] * adjacent_ms / 2e3, 3),
+        "two_process_crashes_per_s": round(two_process, 1),
+        "two_process_vs_two_cores": round(two_process * adjacent_ms / 2e3, 3),
+        "sweep_vs_two_processes": round(sweep["sweep_crashes_per_s"] / two_process, 3),
         "batch_crashes_per_s_per_core": round(BATCH_SIZE / batch_ms * 1e3, 1),
         "batch_size": BATCH_SIZE,
         "batch_lanes": LANES,
