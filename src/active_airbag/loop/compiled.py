@@ -20,7 +20,7 @@ import numpy as np
 from .._compile import compiled
 from ..crash import dynamics
 from ..signals import Output
-from .period import CONFIG_SLOTS, loop_period, loop_predict
+from .period import CONFIG_SLOTS, INT_SLOTS, loop_period, loop_predict
 from .program import BoundLoop
 
 if TYPE_CHECKING:
@@ -31,6 +31,7 @@ __all__ = ["run_compiled"]
 
 _HEAD = int(Output.HEAD_ACCEL)
 _DT = CONFIG_SLOTS.index("dt")
+_ESTIMATING = INT_SLOTS.index("estimating")
 
 
 @compiled(nogil=True)
@@ -76,7 +77,8 @@ def _run(
             dynamics.evaluate(tk, x, held_phi, held_vent, p, pulse_grid, pulse_a, dx, outputs[k])
             break
         dynamics.advance(tk, x, dt, substeps, u_phi, u_vent, p, pulse_grid, pulse_a, outputs[k], work, y_work)
-        loop_predict(tk, u_vent, config, blocks, loop_states, cov, ints)
+        if ints[_ESTIMATING] != 0:  # checked here too: the call's tuples cost their reference counts even idle
+            loop_predict(tk, u_vent, config, blocks, loop_states, cov, ints)
         for i in range(x.shape[0]):
             states[k + 1, i] = x[i]
         bad = dynamics.check_state(x, limits)
