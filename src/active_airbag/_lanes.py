@@ -30,6 +30,13 @@ branches and builtins, since a block has no single truth value:
 
 A branch on a value every lane shares (the time, a parameter that is the
 same for the whole block) may stay a Python ``if``.
+
+The helpers compile as small functions of their own, one per type, which
+LLVM inlines into their callers: the machine code is the same as numba's own
+inlining of every call site (``inline="always"``) gives, which retyped each
+of the right-hand side's hundreds of calls and took more than half of its
+compile time (the scalar right-hand side 7.3 -> 3.3 s, measured with numba's
+compile events on one core).
 """
 
 from __future__ import annotations
@@ -194,7 +201,7 @@ def put(x: np.ndarray, i: int, value: Any) -> None:
     x[i] = value
 
 
-@overload(get, inline="always")
+@overload(get)
 def _get(x, i):  # type: ignore[no-untyped-def]
     if isinstance(x, types.Array) and x.ndim == 1:
         return lambda x, i: x[i]
@@ -203,7 +210,7 @@ def _get(x, i):  # type: ignore[no-untyped-def]
     return None
 
 
-@overload(put, inline="always")
+@overload(put)
 def _put(x, i, value):  # type: ignore[no-untyped-def]
     if isinstance(x, types.Array) and x.ndim == 1:
 
@@ -378,7 +385,7 @@ def _choose(typingctx: Any, condition: Any, a: Any, b: Any) -> Any:
     return signature(types.float64, condition, a, b), codegen
 
 
-@overload(where, inline="always")
+@overload(where)
 def _where(condition, a, b):  # type: ignore[no-untyped-def]
     if isinstance(condition, types.Boolean) and _is_real(a) and _is_real(b):
         return lambda condition, a, b: _choose(condition, a, b)
@@ -397,7 +404,7 @@ def vmin(a: Any, b: Any) -> Any:
     return b if b < a else a
 
 
-@overload(vmax, inline="always")
+@overload(vmax)
 def _vmax(a, b):  # type: ignore[no-untyped-def]
     if _is_real(a) and _is_real(b):
         return lambda a, b: _choose(b > a, b, a)
@@ -406,7 +413,7 @@ def _vmax(a, b):  # type: ignore[no-untyped-def]
     return None
 
 
-@overload(vmin, inline="always")
+@overload(vmin)
 def _vmin(a, b):  # type: ignore[no-untyped-def]
     if _is_real(a) and _is_real(b):
         return lambda a, b: _choose(b < a, b, a)
@@ -530,7 +537,7 @@ def _unary(fn: Any, name: str, vector_intrinsic: str | None) -> Any:
     generic.__name__ = generic.__qualname__ = name
     generic.__doc__ = f"``math.{fn.__name__}`` of one value, lane by lane for a block."
 
-    @overload(generic, inline="always")
+    @overload(generic)
     def _generic(a):  # type: ignore[no-untyped-def]
         if _is_real(a):
             return lambda a: fn(a)
