@@ -918,10 +918,12 @@ def run_open_loop(
     y_work = np.empty(outputs.shape[1])
     dx = np.empty(x0.shape[0])
     x = x0.copy()
-    states[0, :] = x
+    for i in range(x.shape[0]):  # loops, not slice assignments: a shape check compiles its error messages (3 s)
+        states[0, i] = x[i]
     for k in range(n):
         advance(k * dt, x, dt, substeps, phi_table[k], vent_table[k], p, pulse_grid, pulse_a, outputs[k], work, y_work)
-        states[k + 1, :] = x
+        for i in range(x.shape[0]):
+            states[k + 1, i] = x[i]
         bad = check_state(x, limits)
         if bad >= 0:
             return k + 1, bad
