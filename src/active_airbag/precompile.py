@@ -4,9 +4,9 @@ Numba compiles a kernel on its first call and keeps the machine code in the
 user cache folder (:mod:`active_airbag._compile`), so only the first run on
 a machine pays for it. That first payment is large: the compiled closed
 loop (the crash model, the estimator, the monitor, the controllers and the
-actuators in one kernel) takes some 20 s to compile, the open-loop crash and
-the injury criteria some 15 s more, and a first ``airbag reproduce``
-compiles them one after the other in one process.
+actuators in one kernel) takes 10-20 s to compile on one core, the open-loop
+crash and the injury criteria 7-15 s more, and a first ``airbag reproduce``
+would compile them one after the other in one process.
 
 :func:`compile_kernels` compiles every kernel the toolkit's commands call,
 each group of kernels in a process of its own (forked, one per core), so
