@@ -440,6 +440,39 @@ def _design_warnings(designs: Mapping[str, InputDesign]) -> tuple[str, ...]:
     return tuple(out)
 
 
+def _designed(
+    plant: Plant, names: Sequence[str], baseline: SimulationResult, target_bandwidth_hz: float, automatic_tuning: bool
+) -> tuple[dict[str, LoopShapingController], tuple[str, ...]]:
+    """The controllers of the inputs ``names`` designed on ``plant`` (its original crash ``baseline``), and the
+    designs' warnings (:func:`~.controllers.design.design_inputs`)."""
+    designs = design_inputs(
+        plant, names, baseline=baseline, target_bandwidth_hz=target_bandwidth_hz, automatic_tuning=automatic_tuning
+    )
+    return {name: designs[name].design.controller for name in names}, _design_warnings(designs)
+
+
+def _control_reference(
+    plant: Plant,
+    baseline: SimulationResult,
+    strategy: Strategy,
+    reference: ReferenceSource | PlannedReference | None,
+    reference_design: ReferenceDesign | None,
+) -> ReferenceProfile:
+    """:func:`control_crash`'s reference on ``plant`` (its original crash ``baseline``): from ``reference``, or
+    the thesis's on the whole crash; planned control plans on what the source knows (the whole crash by
+    default)."""
+    if isinstance(strategy, Planned) and not isinstance(reference, PlannedReference):
+        reference = PlannedReference(source=reference or OracleReference(design=reference_design or ReferenceDesign()))
+    if reference is None:
+        return design_reference(baseline, reference_design or ReferenceDesign())
+    if isinstance(plant, CrashModel):
+        return reference.reference(plant, baseline)
+    raise ParameterError(
+        f"reference = {type(reference).__name__}: needs the embedded model (it predicts or plans the crash "
+        f"with it), not the plant {plant.info.name!r}"
+    )
+
+
 def control_crash(
     plant: Plant,
     strategy: Strategy,
@@ -496,32 +529,15 @@ def control_crash(
     # on a cold cache the open-loop crash and the loop compile side by side, not one after the other
     compile_missing(("closed loop" if isinstance(plant, CrashModel) else "stepped loop", "crash and injury"))
     baseline = plant.simulate()
-    if isinstance(strategy, Planned) and not isinstance(reference, PlannedReference):
-        reference = PlannedReference(source=reference or OracleReference(design=reference_design or ReferenceDesign()))
-    if reference is None:
-        profile = design_reference(baseline, reference_design or ReferenceDesign())
-    elif isinstance(plant, CrashModel):
-        profile = reference.reference(plant, baseline)
-    else:
-        raise ParameterError(
-            f"reference = {type(reference).__name__}: needs the embedded model (it predicts or plans the crash "
-            "with it), "
-            f"not the plant {plant.info.name!r}"
-        )
+    profile = _control_reference(plant, baseline, strategy, reference, reference_design)
     single_name = "inflator" if isinstance(strategy, InflatorOnly) else "vent"
     names = ["inflator", "vent"] if isinstance(strategy, DUAL_STRATEGIES) else [single_name]
     notes: tuple[str, ...] = ()
     if controllers is None:
         source = design_plant if design_plant is not None else plant
-        designs = design_inputs(
-            source,
-            names,
-            baseline=baseline if source is plant else source.simulate(),
-            target_bandwidth_hz=target_bandwidth_hz,
-            automatic_tuning=automatic_tuning,
+        controllers, notes = _designed(
+            source, names, source.simulate() if source is not plant else baseline, target_bandwidth_hz, automatic_tuning
         )
-        controllers = {name: designs[name].design.controller for name in names}
-        notes = _design_warnings(designs)
     missing = [name for name in names if name not in controllers]
     if missing:
         raise ParameterError(f"controllers: no {' or '.join(missing)} controller for {type(strategy).__name__}")

@@ -123,8 +123,8 @@ def _closed_loop(model: Plant, args: argparse.Namespace) -> tuple[ClosedLoopResu
     return run.loop, figures
 
 
-def _cmd_simulate(args: argparse.Namespace) -> int:
-    model = plant_of(args)
+def _check_simulate(args: argparse.Namespace, model: Plant) -> None:
+    """``simulate``'s options that exclude or need each other (one line, before any run)."""
     if args.controller and args.inputs:
         raise InputFileError("--inputs and --controller exclude each other: a controller sets the inputs")
     if (args.design or args.bound) and not args.controller:
@@ -138,6 +138,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if not args.controller and (args.monitor or args.feedback != "head"):
         flag = "--monitor" if args.monitor else f"--feedback {args.feedback}"
         raise InputFileError(f"{flag} needs --controller: it is what a controlled loop feeds back or watches")
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    model = plant_of(args)
+    _check_simulate(args, model)
     inputs = load_inputs_csv(args.inputs, interpolation=args.interpolation) if args.inputs else None
     if inputs is not None:
         from ..crash.inputs import schedule_warnings
@@ -269,9 +274,7 @@ def _register_compile(sub: argparse._SubParsersAction) -> None:
     com.set_defaults(func=_cmd_compile)
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    """Add the parsers of ``simulate``, ``scenarios``, ``export-scenario``, ``export-fmu``, ``compile``,
-    ``occupants``."""
+def _register_simulate(sub: argparse._SubParsersAction) -> None:
     sim = sub.add_parser("simulate", help="run a crash and print its headline figures")
     plant_options(sim)
     sim.add_argument("--inputs", help="CSV with t_s, inflator_kg_per_s, vent_area_m2 (replaces the original inputs)")
@@ -340,6 +343,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="integrator reset (thesis) or back-calculation",
     )
     sim.set_defaults(func=_cmd_simulate)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the parsers of ``simulate``, ``scenarios``, ``export-scenario``, ``export-fmu``, ``compile``,
+    ``occupants``."""
+    _register_simulate(sub)
     sc = sub.add_parser("scenarios", help="list the registered scenarios")
     sc.set_defaults(func=_cmd_scenarios)
     ex = sub.add_parser("export-scenario", help="write a scenario to a TOML file, every parameter listed")

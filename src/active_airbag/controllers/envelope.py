@@ -328,35 +328,36 @@ def design_envelope(
         own = design_inputs(base_model, list(names), baseline=base_model.simulate())
         nominal = {name: d.design.controller for name, d in own.items()}
     nyquist = 0.5 / base_model.info.control_dt_s
-    out = {}
-    for name in names:
-        model_set = ModelSet.of(name, *sets[name])
-        start = nominal[name]
-        structure = LoopShapingController(gain=1.0, integrator_hz=start.integrator_hz)
+    return {name: _envelope_design(ModelSet.of(name, *sets[name]), nominal[name], crit, nyquist) for name in names}
 
-        def tuned(models: ModelSet, structure: LoopShapingController = structure) -> ControllerDesign:
-            return tune(
-                structure,
-                models.plants,
-                models.taus_s,
-                criteria=crit,
-                nyquist_hz=nyquist,
-                sampled_plants=models.sampled,
-                labels=models.labels,
-            )
 
-        def own_on(models: ModelSet, start: LoopShapingController = start) -> ControllerDesign:
-            on = evaluate_design(start, models.plants, models.taus_s, crit, sampled_plants=models.sampled)
-            return dataclasses.replace(on, labels=models.labels)
+def _envelope_design(
+    model_set: ModelSet, start: LoopShapingController, crit: DesignCriteria, nyquist_hz: float
+) -> EnvelopeDesign:
+    """One input's controller tuned on ``model_set`` (or the base's own ``start`` where that misses fewer
+    criteria), the base's own on the set, and one per occupant class where the set has several."""
+    structure = LoopShapingController(gain=1.0, integrator_hz=start.integrator_hz)
 
-        def better(models: ModelSet, own: ControllerDesign | None = None) -> ControllerDesign:
-            """The tuner's design on ``models``, or the base's own (``own``, there) where that misses fewer."""
-            found, own = tuned(models), own if own is not None else own_on(models)
-            return own if len(own.unmet) < len(found.unmet) else found
+    def own_on(models: ModelSet) -> ControllerDesign:
+        on = evaluate_design(start, models.plants, models.taus_s, crit, sampled_plants=models.sampled)
+        return dataclasses.replace(on, labels=models.labels)
 
-        on_set = own_on(model_set)
-        design = better(model_set, on_set)
-        classes = tuple(dict.fromkeys(model_set.occupants))
-        scheduled = {o: better(model_set.subset(o)) for o in classes} if len(classes) > 1 else {classes[0]: design}
-        out[name] = EnvelopeDesign(models=model_set, design=design, nominal=on_set, scheduled=scheduled)
-    return out
+    def better(models: ModelSet, own: ControllerDesign | None = None) -> ControllerDesign:
+        """The tuner's design on ``models``, or the base's own (``own``, there) where that misses fewer."""
+        found = tune(
+            structure,
+            models.plants,
+            models.taus_s,
+            criteria=crit,
+            nyquist_hz=nyquist_hz,
+            sampled_plants=models.sampled,
+            labels=models.labels,
+        )
+        own = own if own is not None else own_on(models)
+        return own if len(own.unmet) < len(found.unmet) else found
+
+    on_set = own_on(model_set)
+    design = better(model_set, on_set)
+    classes = tuple(dict.fromkeys(model_set.occupants))
+    scheduled = {o: better(model_set.subset(o)) for o in classes} if len(classes) > 1 else {classes[0]: design}
+    return EnvelopeDesign(models=model_set, design=design, nominal=on_set, scheduled=scheduled)

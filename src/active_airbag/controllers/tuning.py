@@ -445,23 +445,16 @@ def tune(
 ) -> ControllerDesign:
     """Search f_i, the bandwidth (hence k) and optionally f_lpf, beta (see module docstring); always an answer.
 
-    Candidates are ranked on the grid (``_quick_key``); the best are then
-    evaluated exactly (until four stable ones are seen) and the best of those
-    by instability, misses, violation and bandwidth is kept. Where it still
-    misses a criterion and ``refine`` is set, a Nelder-Mead search (SciPy) over
-    log k, log f_i, log f_lpf and beta from it minimises the grid key's misses
-    and violation, and its result replaces the grid's when it is better
-    exactly. Where no candidate reaches any target bandwidth, gains on a
-    logarithmic sweep are the candidates instead; where none of the best is
-    stable on every model (a plant with a slow actuator in it), the lower
-    target bandwidths :data:`LOW_BANDWIDTHS_HZ` are tried, and failing those
-    each f_i's candidate is half its largest gain that keeps every loop
-    stable (a 6 dB gain margin at least). With ``sampled_plants`` (the
-    same models, discrete at the control period) the criteria count on the
-    sampled loop as well: in the ranking and among the best by the grid, and
-    for the chosen design exactly (:func:`~active_airbag.controllers.sampled_loop_margins`,
-    whose margins cost 50 ms per model). ``labels`` name the models in the
-    design's ``unmet`` and JSON.
+    Candidates are ranked on the grid; the best are checked exactly, with
+    fallbacks where none reaches a target bandwidth or none is stable on
+    every model (a plant with a slow actuator in it: lower bandwidths, then
+    half each f_i's largest stable gain); where the best still misses a
+    criterion, ``refine`` polishes it by Nelder-Mead (SciPy) and keeps the
+    result where it is better exactly. With ``sampled_plants`` (the same
+    models, discrete at the control period) the criteria count on the
+    sampled loop as well (:func:`~active_airbag.controllers.sampled_loop_margins`,
+    50 ms per model, for the chosen design). ``labels`` name the models in
+    the design's ``unmet`` and JSON.
 
     Parameters
     ----------
@@ -504,87 +497,147 @@ def tune(
         ``sampled_plants``, sampled) margins on every model and the criteria
         it misses.
     """
-    crit = criteria or DesignCriteria()
-    responses = _plant_responses(plants)
-    sampled = _Sampled.of(sampled_plants) if sampled_plants else None
-    names = tuple(labels) if labels is not None else ()
-    bases = [
-        replace(structure, integrator_hz=f_i, lowpass_hz=f_lpf, lowpass_damping=beta)
-        for f_lpf in lowpass_hz or (structure.lowpass_hz,)
-        for beta in lowpass_damping or (structure.lowpass_damping,)
-        for f_i in integrator_hz
-    ]
+    grids = (integrator_hz, lowpass_hz, lowpass_damping)
+    search = _Search.of(structure, plants, taus_s, criteria or DesignCriteria(), grids, nyquist_hz, sampled_plants)
+    search = replace(search, names=tuple(labels) if labels is not None else ())
+    best = search.best(bandwidths_hz)
+    return search.refined(best) if refine and best.unmet else best
 
-    def at_bandwidths(targets: Sequence[float]) -> list[tuple[tuple[int, float, float], LoopShapingController]]:
+
+Ranked = list[tuple[tuple[int, float, float], LoopShapingController]]
+"""Candidates with their grid key (:func:`_quick_key`), best first."""
+
+Keyed = tuple[ControllerDesign, tuple[float, ...]]
+"""A design evaluated exactly and its rank: (unstable loops, misses, violation, -mean bandwidth)."""
+
+
+def _better(best: Keyed | None, other: Keyed) -> Keyed:
+    """The better ranked of two exact checks (the first where they tie)."""
+    return other if best is None or other[1] < best[1] else best
+
+
+def _full_key(design: ControllerDesign) -> tuple[float, ...]:
+    """A design's rank with its continuous and sampled loops, both exact."""
+    misses, size = _violation(design)
+    return (sum(not m.stable for m in design.margins), misses, size, -design.mean_bandwidth_hz)
+
+
+@dataclass(frozen=True)
+class _Search:
+    """:func:`tune`'s search over one structure and one model set.
+
+    Candidates are ranked on the grid (:func:`_quick_key`); the best are then
+    evaluated exactly (until four stable ones are seen) and the best of those
+    by instability, misses, violation and bandwidth is kept. Where no
+    candidate reaches any target bandwidth, gains on a logarithmic sweep are
+    the candidates instead; where none of the best is stable on every model,
+    the lower target bandwidths :data:`LOW_BANDWIDTHS_HZ` are tried, and
+    failing those each f_i's candidate is half its largest gain that keeps
+    every loop stable (a 6 dB gain margin at least). With sampled models the
+    sampled loop counts by its grid key in the ranking and among the best by
+    the grid, and exactly for the chosen design. :meth:`refined` searches
+    log k, log f_i, log f_lpf and beta by Nelder-Mead from the chosen design,
+    minimising the grid key's misses and violation.
+    """
+
+    plants: Sequence[control.StateSpace]
+    taus_s: Sequence[float]
+    crit: DesignCriteria
+    bases: tuple[LoopShapingController, ...]
+    nyquist_hz: float | None
+    sampled_plants: Sequence[control.StateSpace] | None
+    names: tuple[str, ...]
+    responses: list[np.ndarray]
+    sampled: _Sampled | None
+
+    @classmethod
+    def of(
+        cls,
+        structure: LoopShapingController,
+        plants: Sequence[control.StateSpace],
+        taus_s: Sequence[float],
+        crit: DesignCriteria,
+        grids: tuple[Sequence[float], Sequence[float] | None, Sequence[float] | None],
+        nyquist_hz: float | None,
+        sampled_plants: Sequence[control.StateSpace] | None,
+    ) -> _Search:
+        """The search over ``structure`` with each (f_i, f_lpf, beta) of ``grids`` (f_lpf and beta the
+        structure's where None), its models unnamed."""
+        integrator_hz, lowpass_hz, lowpass_damping = grids
+        bases = tuple(
+            replace(structure, integrator_hz=f_i, lowpass_hz=f_lpf, lowpass_damping=beta)
+            for f_lpf in lowpass_hz or (structure.lowpass_hz,)
+            for beta in lowpass_damping or (structure.lowpass_damping,)
+            for f_i in integrator_hz
+        )
+        sampled = _Sampled.of(sampled_plants) if sampled_plants else None
+        return cls(plants, taus_s, crit, bases, nyquist_hz, sampled_plants, (), _plant_responses(plants), sampled)
+
+    def at_bandwidths(self, targets: Sequence[float]) -> Ranked:
+        """Every base with the gain of each target bandwidth it can reach, ranked."""
         found = []
-        for base in bases:
+        for base in self.bases:
             for bw in targets:
                 try:
-                    k = gain_for_bandwidth(base, plants, bw, nyquist_hz=nyquist_hz, responses=responses)
+                    k = gain_for_bandwidth(base, self.plants, bw, nyquist_hz=self.nyquist_hz, responses=self.responses)
                 except ParameterError:
                     continue
                 cand = base.with_gain(k)
-                found.append((_quick_key(cand, responses, crit, sampled), cand))
+                found.append((_quick_key(cand, self.responses, self.crit, self.sampled), cand))
         return sorted(found, key=lambda item: item[0])
 
-    ranked = at_bandwidths(bandwidths_hz)
+    def gain_sweep(self) -> Ranked:
+        """Every base with gains on a logarithmic sweep of the plants' sign, ranked."""
+        sign = plant_sign(self.plants)
+        swept = [base.with_gain(float(k)) for base in self.bases for k in sign * np.logspace(-6, 2, 33)]
+        keyed = ((_quick_key(c, self.responses, self.crit, self.sampled), c) for c in swept)
+        return sorted(keyed, key=lambda item: item[0])
 
-    def gain_sweep() -> list[tuple[tuple[int, float, float], LoopShapingController]]:
-        sign = plant_sign(plants)
-        swept = [base.with_gain(float(k)) for base in bases for k in sign * np.logspace(-6, 2, 33)]
-        return sorted(((_quick_key(c, responses, crit, sampled), c) for c in swept), key=lambda item: item[0])
-
-    if not ranked:  # no bandwidth reachable: a gain sweep, so that the tuner still answers
-        ranked = gain_sweep()
-
-    def exact(cand: LoopShapingController) -> tuple[ControllerDesign, tuple[float, ...]]:
-        design = replace(evaluate_design(cand, plants, taus_s, crit), labels=names)
+    def exact(self, cand: LoopShapingController) -> Keyed:
+        """``cand`` evaluated exactly on the continuous models, the sampled loop by its grid key."""
+        design = replace(evaluate_design(cand, self.plants, self.taus_s, self.crit), labels=self.names)
         misses, size = _violation(design)
-        if sampled is not None:  # the sampled loop by its grid key here; exactly for the chosen design below
-            more, extra = _loop_key(sampled.loops(cand), sampled.frequencies_hz, crit)
+        if self.sampled is not None:  # the sampled loop by its grid key here; exactly for the chosen design
+            more, extra = _loop_key(self.sampled.loops(cand), self.sampled.frequencies_hz, self.crit)
             misses, size = misses + more, size + extra
         unstable = sum(not m.stable for m in design.margins)
         return design, (unstable, misses, size, -design.mean_bandwidth_hz)  # an unstable loop is never first
 
-    best: ControllerDesign | None = None
-    best_key: tuple[float, ...] | None = None
-    stable_seen = 0
-    for _, cand in ranked[:EXACT_CHECKS]:  # the best by the grid, exactly, until four stable ones are seen
-        design, key = exact(cand)
-        if best_key is None or key < best_key:
-            best, best_key = design, key
-        stable_seen += key[0] == 0
-        if stable_seen >= 4:
-            break
-    if stable_seen == 0:  # every target bandwidth destabilises some model (a slow actuator): lower ones
-        for _, cand in at_bandwidths(LOW_BANDWIDTHS_HZ)[:EXACT_CHECKS]:
-            design, key = exact(cand)
-            if best_key is None or key < best_key:
-                best, best_key = design, key
-    if best_key is not None and best_key[0] > 0:  # still none stable: the largest stable gain of each f_i
-        for base in bases:
-            stable_cand = _largest_stable_gain(base, plants, taus_s, crit)
-            if stable_cand is not None:
-                design, key = exact(stable_cand)
-                if best_key is None or key < best_key:
-                    best, best_key = design, key
-    assert best is not None and best_key is not None
+    def best(self, bandwidths_hz: Sequence[float]) -> ControllerDesign:
+        """The best candidate by the exact checks and the fallbacks (the class docstring), sampled margins exact."""
+        ranked = self.at_bandwidths(bandwidths_hz)
+        if not ranked:  # no bandwidth reachable: a gain sweep, so that the tuner still answers
+            ranked = self.gain_sweep()
+        best: Keyed | None = None
+        stable_seen = 0
+        for _, cand in ranked[:EXACT_CHECKS]:  # the best by the grid, exactly, until four stable ones are seen
+            keyed = self.exact(cand)
+            best = _better(best, keyed)
+            stable_seen += keyed[1][0] == 0
+            if stable_seen >= 4:
+                break
+        if stable_seen == 0:  # every target bandwidth destabilises some model (a slow actuator): lower ones
+            for _, cand in self.at_bandwidths(LOW_BANDWIDTHS_HZ)[:EXACT_CHECKS]:
+                best = _better(best, self.exact(cand))
+        if best is not None and best[1][0] > 0:  # still none stable: the largest stable gain of each f_i
+            for base in self.bases:
+                stable_cand = _largest_stable_gain(base, self.plants, self.taus_s, self.crit)
+                if stable_cand is not None:
+                    best = _better(best, self.exact(stable_cand))
+        assert best is not None
+        return self.with_sampled(best[0])
 
-    def with_sampled(design: ControllerDesign) -> ControllerDesign:
-        if not sampled_plants:
+    def with_sampled(self, design: ControllerDesign) -> ControllerDesign:
+        """``design`` with its sampled loops' margins, exactly (where there are sampled models)."""
+        if not self.sampled_plants:
             return design
-        exact_sampled = tuple(sampled_loop_margins(design.controller, p, criteria=crit) for p in sampled_plants)
-        return replace(design, discrete_margins=exact_sampled)
+        margins = tuple(sampled_loop_margins(design.controller, p, criteria=self.crit) for p in self.sampled_plants)
+        return replace(design, discrete_margins=margins)
 
-    def full_key(design: ControllerDesign) -> tuple[float, ...]:
-        misses, size = _violation(design)  # continuous and sampled loops, both exact
-        return (sum(not m.stable for m in design.margins), misses, size, -design.mean_bandwidth_hz)
-
-    best = with_sampled(best)
-    if refine and best.unmet:
-        found = _refine(best.controller, responses, crit, sampled, nyquist_hz)
-        if found is not None:
-            refined = with_sampled(exact(found)[0])
-            if full_key(refined) < full_key(best):
-                best = refined
-    return best
+    def refined(self, best: ControllerDesign) -> ControllerDesign:
+        """``best`` polished by Nelder-Mead, where that is better exactly (continuous and sampled loops)."""
+        found = _refine(best.controller, self.responses, self.crit, self.sampled, self.nyquist_hz)
+        if found is None:
+            return best
+        refined = self.with_sampled(self.exact(found)[0])
+        return refined if _full_key(refined) < _full_key(best) else best

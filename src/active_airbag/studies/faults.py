@@ -391,6 +391,27 @@ def _cases(rows: list[dict[str, Any]], corners: bool, strategy: str) -> list[Fau
     return sorted(out, key=lambda c: (c.scenario != "baseline", c.scenario, order[c.fault], c.magnitude, c.onset_s))
 
 
+def _campaign_folder(folder: str | Path) -> Path:
+    """``folder`` as a campaign's: a new one, or one holding only an earlier campaign's (refused before any run).
+
+    Raises
+    ------
+    InputFileError
+        A link, a file, or a folder with anything else in it.
+    """
+    root = Path(folder)
+    if root.is_symlink():
+        raise InputFileError(f"--out {str(folder)!r} is a symbolic link; nothing is written through links")
+    if root.exists() and not root.is_dir():
+        raise InputFileError(f"--out {str(folder)!r} is a file, not a folder")
+    if root.is_dir():
+        foreign = sorted(p.name for p in root.iterdir() if p.name not in ("baseline", "corners", "faults.json"))
+        if foreign:
+            raise InputFileError(f"--out {str(folder)!r} holds files that are not a fault campaign's ({foreign[0]})")
+        _json_target(folder)  # refused before any run, not after
+    return root
+
+
 def run_campaign(
     folder: str | Path,
     *,
@@ -448,16 +469,7 @@ def run_campaign(
         detection, fallback, strikes) and the false alarms.
     """
     _check_strategy(strategy)
-    root = Path(folder)
-    if root.is_symlink():
-        raise InputFileError(f"--out {str(folder)!r} is a symbolic link; nothing is written through links")
-    if root.exists() and not root.is_dir():
-        raise InputFileError(f"--out {str(folder)!r} is a file, not a folder")
-    if root.is_dir():
-        foreign = sorted(p.name for p in root.iterdir() if p.name not in ("baseline", "corners", "faults.json"))
-        if foreign:
-            raise InputFileError(f"--out {str(folder)!r} holds files that are not a fault campaign's ({foreign[0]})")
-        _json_target(folder)  # refused before any run, not after
+    root = _campaign_folder(folder)
     studies = campaign_studies(
         kinds,
         onsets_s,
@@ -470,17 +482,29 @@ def run_campaign(
     cases: list[FaultCase] = []
     alarms: list[str] = []
     for name, spec in studies.items():
-        outcome = run_study(
-            spec,
-            str(root / name),
-            workers=workers,
-            scheduler=scheduler,
-            resume=resume,
-            progress=progress(name) if progress else None,
-        )
-        if outcome.interrupted:
-            raise KeyboardInterrupt
-        rows = read_results(root / name).to_pylist()
+        rows = _run_part(spec, root / name, progress(name) if progress else None, workers, scheduler, resume)
         cases += _cases(rows, name == "corners", strategy)
         alarms += _false_alarms(rows, name == "corners", strategy)
     return FaultCampaign(cases=tuple(cases), false_alarms=tuple(alarms), strategy=strategy)
+
+
+def _run_part(
+    spec: StudySpec,
+    folder: Path,
+    progress: Callable[..., None] | None,
+    workers: int | None,
+    scheduler: str | None,
+    resume: bool,
+) -> list[dict[str, Any]]:
+    """One of the campaign's studies run into ``folder`` (:func:`~.execute.run_study`); its rows.
+
+    Raises
+    ------
+    KeyboardInterrupt
+        The study was interrupted (its finished parts stay for ``resume``).
+    """
+    outcome = run_study(spec, str(folder), workers=workers, scheduler=scheduler, resume=resume, progress=progress)
+    if outcome.interrupted:
+        raise KeyboardInterrupt
+    rows: list[dict[str, Any]] = read_results(folder).to_pylist()
+    return rows

@@ -433,6 +433,36 @@ def _point_response(
     )
 
 
+StepKey = tuple[float, float]
+"""A step run's operating point [s] and signed step size (channel units)."""
+
+
+def _step_inputs(
+    model: Plant, channel: Channel, design: StepDesign, base: SimulationResult
+) -> tuple[list[StepKey], list[InputSchedule], dict[StepKey, float], dict[StepKey, FloatArray]]:
+    """Every step run's key, input tables, the share of its step the input's limits cut off, and the stepped
+    input as it reaches the bag (through the plant's finite actuators where it has them)."""
+    t = base.time_s
+    phi0, vent0 = base.inflator_kg_per_s, base.vent_area_m2
+    vent_ref = model.info.vent_reference_m2
+    keys: list[StepKey] = []
+    schedules: list[InputSchedule] = []
+    lost: dict[StepKey, float] = {}
+    inputs: dict[StepKey, FloatArray] = {}
+    actuators = plant_actuators(model)
+    for tau in design.operating_points_s:
+        for delta in design.signed_steps():
+            phi, vent, frac = channel.perturb(phi0, vent0, t, tau, delta, vent_ref=vent_ref)
+            if actuators is not None and not actuators.ideal:  # the step as the actuator delivers it
+                size = delta * (1.0 if isinstance(channel, InflatorChannel) else vent_ref)
+                phi, vent = _through_actuator(actuators, channel, phi0, vent0, t, tau, size)
+            keys.append((tau, delta))
+            schedules.append(_schedule(t, phi, vent))
+            lost[(tau, delta)] = frac
+            inputs[(tau, delta)] = phi if isinstance(channel, InflatorChannel) else vent
+    return keys, schedules, lost, inputs
+
+
 def run_step_experiments(
     model: Plant,
     channel: Channel,
@@ -482,31 +512,7 @@ def run_step_experiments(
     base = baseline if baseline is not None else model.simulate()
     released = contact_end(base)
     _check_points(model, design, channel, released)
-    t = base.time_s
-    phi0, vent0 = base.inflator_kg_per_s, base.vent_area_m2
-    vent_ref = model.info.vent_reference_m2
-    keys: list[tuple[float, float]] = []
-    schedules: list[InputSchedule] = []
-    lost: dict[tuple[float, float], float] = {}
-    inputs: dict[tuple[float, float], FloatArray] = {}
-    actuators = plant_actuators(model)
-    for tau in design.operating_points_s:
-        for delta in design.signed_steps():
-            phi, vent, frac = channel.perturb(phi0, vent0, t, tau, delta, vent_ref=vent_ref)
-            if actuators is not None and not actuators.ideal:  # the step as the actuator delivers it
-                phi, vent = _through_actuator(
-                    actuators,
-                    channel,
-                    phi0,
-                    vent0,
-                    t,
-                    tau,
-                    delta * (1.0 if isinstance(channel, InflatorChannel) else vent_ref),
-                )
-            keys.append((tau, delta))
-            schedules.append(_schedule(t, phi, vent))
-            lost[(tau, delta)] = frac
-            inputs[(tau, delta)] = phi if isinstance(channel, InflatorChannel) else vent
+    keys, schedules, lost, inputs = _step_inputs(model, channel, design, base)
     seed0 = model.info.seed
     runs = _run_all(model, schedules, [seed0 + k + 1 for k in range(len(keys))], workers, progress)
     raw = {key: run.sensor_head_accel_mps2 for key, run in zip(keys, runs, strict=True)}
