@@ -497,9 +497,9 @@ def tune(
         ``sampled_plants``, sampled) margins on every model and the criteria
         it misses.
     """
-    grids = (integrator_hz, lowpass_hz, lowpass_damping)
-    search = _Search.of(structure, plants, taus_s, criteria or DesignCriteria(), grids, nyquist_hz, sampled_plants)
-    search = replace(search, names=tuple(labels) if labels is not None else ())
+    grids, crit = (integrator_hz, lowpass_hz, lowpass_damping), criteria or DesignCriteria()
+    names = tuple(labels) if labels is not None else ()
+    search = _Search.of(structure, plants, taus_s, crit, grids, nyquist_hz, sampled_plants, names)
     best = search.best(bandwidths_hz)
     return search.refined(best) if refine and best.unmet else best
 
@@ -560,9 +560,10 @@ class _Search:
         grids: tuple[Sequence[float], Sequence[float] | None, Sequence[float] | None],
         nyquist_hz: float | None,
         sampled_plants: Sequence[control.StateSpace] | None,
+        names: tuple[str, ...],
     ) -> _Search:
         """The search over ``structure`` with each (f_i, f_lpf, beta) of ``grids`` (f_lpf and beta the
-        structure's where None), its models unnamed."""
+        structure's where None) on ``plants`` at ``taus_s``, named ``names``."""
         integrator_hz, lowpass_hz, lowpass_damping = grids
         bases = tuple(
             replace(structure, integrator_hz=f_i, lowpass_hz=f_lpf, lowpass_damping=beta)
@@ -571,7 +572,7 @@ class _Search:
             for f_i in integrator_hz
         )
         sampled = _Sampled.of(sampled_plants) if sampled_plants else None
-        return cls(plants, taus_s, crit, bases, nyquist_hz, sampled_plants, (), _plant_responses(plants), sampled)
+        return cls(plants, taus_s, crit, bases, nyquist_hz, sampled_plants, names, _plant_responses(plants), sampled)
 
     def at_bandwidths(self, targets: Sequence[float]) -> Ranked:
         """Every base with the gain of each target bandwidth it can reach, ranked."""
