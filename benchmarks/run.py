@@ -206,9 +206,13 @@ def _two_processes() -> float:
     procs = [context.Process(target=_crashes_in_step, args=(barrier, queue)) for _ in range(2)]
     for proc in procs:
         proc.start()
-    elapsed = [queue.get() for _ in procs]
-    for proc in procs:
-        proc.join()
+    try:
+        elapsed = [queue.get(timeout=600.0) for _ in procs]  # a process that failed never reports
+    finally:
+        for proc in procs:
+            proc.join(timeout=10.0)
+            if proc.is_alive():
+                proc.kill()
     return 2 * TWO_PROCESS_CRASHES / max(elapsed)
 
 
