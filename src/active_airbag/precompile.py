@@ -4,7 +4,7 @@ Numba compiles a kernel on its first call and keeps the machine code in the
 user cache folder (:mod:`active_airbag._compile`), so only the first run on
 a machine pays for it. That first payment is large: the compiled closed
 loop (the crash model, the estimator, the monitor, the controllers and the
-actuators in one kernel) takes 10-20 s to compile on one core, the open-loop
+actuators in one kernel) takes 10-25 s to compile on one core, the open-loop
 crash and the injury criteria 7-15 s more, and a first ``airbag reproduce``
 would compile them one after the other in one process.
 
