@@ -34,9 +34,9 @@ same for the whole block) may stay a Python ``if``.
 The helpers compile as small functions of their own, one per type, which
 LLVM inlines into their callers: the crash runs as fast as with numba's own
 inlining of every call site (``inline="always"``, timed side by side), which
-retyped each of the right-hand side's hundreds of calls and took more than
-half of its compile time (the scalar right-hand side 7.3 -> 3.3 s, measured
-with numba's compile events on one core).
+retyped each of the right-hand side's hundreds of calls and took about half
+of its compile time (the scalar right-hand side 4.1-6.1 s -> 2.4-2.8 s,
+numba's compile events in interleaved runs on one core).
 """
 
 from __future__ import annotations
