@@ -12,7 +12,7 @@ others of its block going on.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -56,9 +56,9 @@ class _Run:
             return exc
 
 
-def _lanes(runs: Sequence[_Run], column: object) -> FloatArray:
+def _lanes(runs: Sequence[_Run], column: Callable[[_Run], FloatArray]) -> FloatArray:
     """The runs' arrays side by side, one per lane (the block padded with its last run): (..., LANES)."""
-    arrays = [column(r) for r in runs]  # type: ignore[operator]
+    arrays = [column(r) for r in runs]
     arrays += [arrays[-1]] * (LANES - len(arrays))
     return np.ascontiguousarray(np.stack(arrays, axis=-1))
 
